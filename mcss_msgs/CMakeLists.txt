@@ -1,0 +1,27 @@
+cmake_minimum_required(VERSION 3.8)
+project(mcss_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(builtin_interfaces REQUIRED)
+find_package(std_msgs REQUIRED)
+find_package(geometry_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/ErrorCode.msg"
+  "msg/Obstacle.msg"
+  "msg/ObstacleArray.msg"
+  "msg/ObjectState.msg"
+  "msg/ObjectSetpoint.msg"
+  "msg/CableTensions.msg"
+  "msg/SystemStatus.msg"
+  "srv/SolveConfiguration.srv"
+  "action/PlanPath.action"
+  "action/MoveObject.action"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs nav_msgs action_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

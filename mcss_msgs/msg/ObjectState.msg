@@ -1,0 +1,5 @@
+# Measured state of the suspended object's centre of mass (from the object/position tracker).
+std_msgs/Header header                # stamp: measurement time; frame_id: "world"
+geometry_msgs/Point position          # world frame, m
+geometry_msgs/Vector3 velocity        # world frame, m/s (tracker estimate)
+bool valid                            # false when the tracker has lost the object
