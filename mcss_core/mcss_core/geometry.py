@@ -1,6 +1,20 @@
 """Obstacle primitives, bounding sizes and distances (spec §3.1–§3.2).
 
 Pure numpy; no ROS imports. Shapes are frozen dataclasses with units in their field names.
+
+* Table 1 bounding sizes: :func:`bounding_radius` (cuboid /2 by default, printed /4 as an option).
+* :class:`ObstacleSet`: struct of arrays, optionally batched over samples (moving obstacles).
+* Distances, ``mode="exact"`` or ``"paper"`` (Eq. 7 bounding spheres), vectorised over a batch:
+  :func:`point_distances` (robot ends), :func:`segment_distances` / :func:`min_segment_distances`
+  (cables), :func:`body_distances` (payload), :func:`eq7_collision` / :func:`eq7_penetration_depth`.
+
+Exact mode represents every primitive as (rectangle ⊕ horizontal disc) × vertical interval ⊕ ball,
+which makes all point, shape–shape and (by convex 1-D search) segment distances exact.  Negative
+values (penetration):
+  - points: exactly −(distance to the surface);
+  - payload vs obstacle: exactly −(translational penetration depth);
+  - segments: −(depth of the deepest point of the segment), a lower bound on the segment's
+    translational penetration depth (the collision decision itself is exact).
 """
 from __future__ import annotations
 
@@ -837,3 +851,114 @@ def eq7_collision(distance_m, element_size_m, obstacle_size_m=0.0) -> np.ndarray
 def eq7_penetration_depth(distance_m, element_size_m, obstacle_size_m=0.0) -> np.ndarray:
     """Penetration depth δ_CG = max(0, D_C + D_G − D_CG) used in the penalties (spec §3.2)."""
     return np.maximum(0.0, np.asarray(element_size_m) + np.asarray(obstacle_size_m) - np.asarray(distance_m))
+
+
+def body_penetration_sums(centers, body: Shape, obstacles: ObstacleSet, margin_m: float = 0.0,
+                          mode: str = "exact", cuboid_divisor: float = 2.0) -> np.ndarray:
+    """Σ over obstacles of max(0, margin − distance(body at c, obstacle)) for centres (K, 3) -> (K,).
+
+    The hot path of a planner's collision penalty (spec §4.2 P_col = Σ_i Σ_ℓ δ(H_i, Θ_ℓ)·Δs_i with
+    δ the Eq. 7 penetration, s_th = ``margin_m``). Equal to
+    ``np.maximum(0, margin − body_distances(...)).sum(-1)`` (a test checks it), but a broad phase on
+    bounding spheres skips every pair that cannot be closer than the margin, so only the few near pairs
+    get the exact distance. Unbatched obstacle sets only. ``margin_m`` is a scalar or one margin per
+    centre (K,) (e.g. s_th plus half the sample spacing, for a conservative continuous check).
+    """
+    _check_mode(mode)
+    if obstacles.is_batched:
+        raise ValueError("obstacles: body_penetration_sums takes an unbatched ObstacleSet")
+    p = _as_points(centers, "centers").reshape(-1, 3)
+    out = np.zeros(p.shape[0])
+    if obstacles.n_obstacles == 0 or p.shape[0] == 0:
+        return out
+    margin = np.asarray(margin_m, dtype=float)
+    if margin.ndim not in (0, 1) or (margin.ndim == 1 and margin.shape[0] != p.shape[0]):
+        raise ValueError(f"margin_m: expected a scalar or shape ({p.shape[0]},), got {margin.shape}")
+    _, _, _, (bhx, bhy, br, bhz, bs) = _shape_parameters(body, "body")
+    body_r = bounding_radius(body, cuboid_divisor)
+    c = obstacles.centers_m
+    reach = obstacles.bounding_radii(cuboid_divisor if mode == "paper" else 2.0) + body_r + float(margin.max())
+    # squared centre distances by one matrix product: |p|² − 2 p·c + |c|²
+    d2 = (p * p).sum(axis=1)[:, None] - 2.0 * (p @ c.T) + (c * c).sum(axis=1)[None, :]
+    ip, io = np.nonzero(d2 < (reach * reach)[None, :])
+    if ip.size == 0:
+        return out
+    dx, dy, dz = (p[ip] - c[io]).T
+    o = obstacles
+    if mode == "paper":
+        dist = np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)[io] - body_r
+    else:
+        dist = _signed_distance_core(dx, dy, dz, o.half_xy_m[io, 0] + bhx, o.half_xy_m[io, 1] + bhy,
+                                     o.radius_xy_m[io] + br, o.half_z_m[io] + bhz, o.rounding_m[io] + bs)
+    pen = np.maximum(0.0, (margin[ip] if margin.ndim else margin) - dist)
+    return np.bincount(ip, weights=pen, minlength=p.shape[0])
+
+
+class BodyPenetration:
+    """body_penetration_sums with its per-obstacle constants precomputed once, for callers that test
+    one centre at a time (sampling planners' state validity). ``self(x, y, z)`` returns the same number
+    as ``body_penetration_sums([[x, y, z]], ...)[0]`` without the per-call validation."""
+
+    def __init__(self, body: Shape, obstacles: ObstacleSet, margin_m: float = 0.0, mode: str = "exact",
+                 cuboid_divisor: float = 2.0):
+        _check_mode(mode)
+        if obstacles.is_batched:
+            raise ValueError("obstacles: BodyPenetration takes an unbatched ObstacleSet")
+        _, _, _, (bhx, bhy, br, bhz, bs) = _shape_parameters(body, "body")
+        o = obstacles
+        self._mode = mode
+        self._margin = float(margin_m)
+        self._c = np.array(o.centers_m)
+        body_r = bounding_radius(body, cuboid_divisor)
+        self._paper_r = o.bounding_radii(cuboid_divisor) + body_r
+        reach = o.bounding_radii(cuboid_divisor if mode == "paper" else 2.0) + body_r + self._margin
+        self._reach2 = reach * reach
+        self._grown = (o.half_xy_m[:, 0] + bhx, o.half_xy_m[:, 1] + bhy, o.radius_xy_m + br,
+                       o.half_z_m + bhz, o.rounding_m + bs)
+
+    def __call__(self, x: float, y: float, z: float) -> float:
+        if self._c.shape[0] == 0:
+            return 0.0
+        d = np.array((x, y, z)) - self._c
+        d2 = (d * d).sum(axis=1)
+        near = d2 < self._reach2
+        if not near.any():
+            return 0.0
+        if self._mode == "paper":
+            dist = np.sqrt(d2[near]) - self._paper_r[near]
+        else:
+            g = [a[near] for a in self._grown]
+            dn = d[near]
+            dist = _signed_distance_core(dn[:, 0], dn[:, 1], dn[:, 2], *g)
+        return float(np.maximum(0.0, self._margin - dist).sum())
+
+
+def moving_body_penetration_sums(centers, body: Shape, template: ObstacleSet, reference_points_m,
+                                 margin_m: float = 0.0, mode: str = "exact",
+                                 cuboid_divisor: float = 2.0) -> np.ndarray:
+    """body_penetration_sums against obstacles that move: sample k has the obstacles of ``template``
+    with their reference points at ``reference_points_m[k]`` (K, n, 3); centres (K, 3) -> (K,).
+
+    The same numbers as building ``template.at_positions(reference_points_m)`` and summing
+    max(0, margin − body_distances) (a test checks it), without constructing a batched set per call —
+    the hot path of P_dyn when a planner scores thousands of space–time samples per iteration.
+    """
+    _check_mode(mode)
+    p = _as_points(centers, "centers").reshape(-1, 3)
+    refs = np.asarray(reference_points_m, dtype=float)
+    n = template.n_obstacles
+    if refs.shape != (p.shape[0], n, 3):
+        raise ValueError(f"reference_points_m: expected shape ({p.shape[0]}, {n}, 3), got {refs.shape}")
+    if n == 0 or p.shape[0] == 0:
+        return np.zeros(p.shape[0])
+    _, _, _, (bhx, bhy, br, bhz, bs) = _shape_parameters(body, "body")
+    d = p[:, None, :] - (refs + template.reference_offsets_m)  # (K, n, 3)
+    o = template
+    if mode == "paper":
+        dist = (np.sqrt((d * d).sum(axis=2)) - o.bounding_radii(cuboid_divisor)
+                - bounding_radius(body, cuboid_divisor))
+    else:
+        dist = _signed_distance_core(d[..., 0], d[..., 1], d[..., 2], o.half_xy_m[:, 0] + bhx,
+                                     o.half_xy_m[:, 1] + bhy, o.radius_xy_m + br, o.half_z_m + bhz,
+                                     o.rounding_m + bs)
+    return np.maximum(0.0, margin_m - dist).sum(axis=1)
