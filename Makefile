@@ -12,6 +12,8 @@ export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_LOG_DIR ?= $(CURDIR)/.ros/log
 export FASTRTPS_DEFAULT_PROFILES_FILE := $(CURDIR)/config/fastdds_profile.xml
 export PYTHONDONTWRITEBYTECODE := 1
+# The stability map (spec §2.5) is built once per rig and workspace and cached here.
+export MCSS_CACHE_DIR ?= $(CURDIR)/.cache
 ENV := source $(WS)/install/setup.bash &&
 PYTEST_ARGS ?=
 # Everything colcon installs that a --symlink-install does not pick up by itself.
@@ -48,7 +50,7 @@ test: setup
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests; that is a failure here"; exit 1; fi; exit $$rc
 
 bench: setup
-	@$(ENV) python -m mcss_control.cli bench --help
+	@$(ENV) python -m mcss_control.cli bench table4 --static --runs $(or $(RUNS),100)
 
 clean:
 	rm -rf $(WS)/build $(WS)/install $(WS)/log .colcon-build.log

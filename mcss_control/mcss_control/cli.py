@@ -6,6 +6,7 @@ line on stderr and a non-zero exit, never a traceback.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from typing import Callable, Dict, List, Optional
 
@@ -86,6 +87,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"mcss {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except (ValueError, OSError) as exc:
+        if os.environ.get("MCSS_DEBUG"):
+            raise
         print(f"mcss {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -33,6 +33,7 @@ from pathlib import Path
 from typing import Optional, Tuple
 
 import numpy as np
+from scipy import ndimage
 
 from . import statics as st
 
@@ -269,6 +270,11 @@ class StabilityMap:
         u = (p - self.origin_m) / self.spacing_m
         eps = 1e-9
         inside = np.all((u >= -eps) & (u <= shape - 1 + eps), axis=-1)
+        if not strict:
+            # the planners' hot path: one C call does the trilinear interpolation (order=1, no prefilter)
+            flat = np.clip(u.reshape(-1, 3), 0.0, shape - 1).T
+            val = ndimage.map_coordinates(self.sc, flat, order=1, mode="nearest", prefilter=False)
+            return np.where(inside, val.reshape(p.shape[:-1]), 0.0)
         u = np.clip(u, 0.0, shape - 1)
         i0 = np.minimum(np.floor(u).astype(int), np.maximum(shape - 2, 0))
         t = u - i0

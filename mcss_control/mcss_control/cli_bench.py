@@ -1,0 +1,51 @@
+"""`mcss bench ...`: reproduce the paper's tables and figures (markdown + PNG under docs/)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("bench", help="reproduce the paper's tables (writes docs/*.md and PNG figures)")
+    b = p.add_subparsers(dest="bench", metavar="BENCH")
+    b.required = True
+    for name, help_ in (("table2", "Table 2: environment size against runtime"),
+                        ("table4", "Table 4: six scenarios, every algorithm"),
+                        ("ablation", "SDBO with each improvement removed"),
+                        ("ompl", "OMPL RRT*, Informed RRT*, BIT* beside SDBO"),
+                        ("speed", "Fig. 13: moving-obstacle speed against runtime and success"),
+                        ("obstacles", "Fig. 19: 3-12 static obstacles"),
+                        ("robots", "Fig. 20: 2-5 robots"),
+                        ("dwa", "DWA against SDBO-IDWA on the moving-obstacle scenes")):
+        q = b.add_parser(name, help=help_)
+        q.add_argument("--runs", type=int, default=100, help="runs per cell (default 100, as the paper)")
+        q.add_argument("--jobs", type=int, default=1, help="worker processes (default 1: cleanest timings)")
+        q.add_argument("--out", default="docs", help="output folder (default docs/)")
+        if name == "table4":
+            q.add_argument("--static", action="store_true",
+                           help="global planners only (PSO, DBO, IDBO, SDBO), no SDBO-IDWA")
+    p.set_defaults(handler=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from mcss_planning.bench import tables
+
+    if args.runs < 1 or args.jobs < 1:
+        raise ValueError("--runs and --jobs: expected positive integers")
+    out = Path(args.out)
+    if args.bench == "table4":
+        algs = tables.GLOBAL if args.static else tables.GLOBAL + ("sdbo-idwa",)
+        tables.table4(args.runs, args.jobs, out, algorithms=algs,
+                      name="table4_static" if args.static else "table4",
+                      cmd="mcss bench table4" + (" --static" if args.static else ""))
+    elif args.bench == "table2":
+        tables.table2(args.runs, args.jobs, out, algorithms=("pso", "dbo", "sdbo", "sdbo-idwa"))
+    elif args.bench == "ablation":
+        tables.ablation(args.runs, args.jobs, out)
+    elif args.bench == "ompl":
+        tables.ompl(args.runs, args.jobs, out)
+    else:
+        from mcss_planning.bench import dynamic
+
+        getattr(dynamic, args.bench)(args.runs, args.jobs, out)
+    return 0
