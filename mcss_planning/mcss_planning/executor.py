@@ -1,0 +1,522 @@
+"""Simulated-time execution of a global path with IDWA (spec §6.5, §7 step 3) and its baselines.
+
+:func:`execute_path` runs the payload from q_s along the global path Γ in steps of Δt while the scenario's
+moving obstacles move (their true motion, :meth:`mcss_core.config.DynamicObstacle.position_at`).
+Moving obstacles are seen only through the tracker (:mod:`mcss_planning.tracking`, within R_sense).
+
+Modes:
+
+* ``'idwa'`` — the §6.5 procedure. Every cycle E: observe/predict the moving obstacles; predict the payload
+  along Γ over [t, t + 2E] (``IdwaParams.prediction_cycles`` = 2) with the TRACK time law; if Eq. 7 is
+  violated anywhere → AVOID with P_lg from Eqs. 18–19; elif AVOID/REJOIN and the deviation from Γ > ε_join → REJOIN with P_lg = P_gg; else TRACK.
+  Every Δt: TRACK follows Γ with the trapezoidal law (v_nom, a_max) continuing from the current arc
+  length and speed; AVOID/REJOIN take v* = argmax G (Eqs. 16–17), p ← p + v·Δt; REJOIN within ε_join of
+  Γ switches to TRACK from the projection. Plus the stuck escape (see below).
+* ``'track_only'`` — TRACK only (open loop along Γ, no perception).
+* ``'dwa'`` — the plain DWA baseline (:mod:`mcss_planning.dwa`) toward q_e; Γ only sets t_max.
+
+Termination (§6.5): success when ‖p − q_e‖ <= ε_goal; failure 'collision' when Eq. 7 is violated at an
+executed sample against the static obstacles or the moving obstacles at their TRUE positions; 'timeout'
+when t > t_max = 3·L_path/v_nom; 'stuck' when the cost-to-go has not dropped by ``stuck_progress_m`` over
+``stuck_fail_cycles`` cycles outside TRACK (idwa) or the distance to the goal over as many cycles (dwa).
+
+[DESIGN CHOICE]s made here:
+
+* TRACK time law after a mode switch: a trapezoid along the remaining arc length that starts from the
+  current tangential speed (:class:`TrackLaw`), so the speed is continuous; from rest it is the §4.3
+  trapezoid of :class:`mcss_core.trajectory.TrapezoidalProfile`.
+* REJOIN → TRACK: the spec "projects onto Γ". A jump of up to ε_join in one Δt would be a 0.5 m/s
+  velocity spike, so the residual offset o₀ = p − Γ(s*) and the normal velocity are blended out by a
+  cubic Hermite offset o(τ) (o(0) = o₀, o'(0) = v_normal, o(T) = o'(T) = 0) with T the smallest duration
+  >= E for which the offset's acceleration stays within a_max. Position and velocity stay continuous.
+* Stuck escape (outside TRACK, at cycle boundaries): if the cost-to-go (L − s*) + ‖p − Γ(s*)‖ dropped by
+  less than ``stuck_progress_m`` over the last ``stuck_cycles`` cycles and the selected velocity approaches
+  P_lg slower than ``stuck_speed_mps`` (which includes "no admissible candidate moves toward the target"),
+  the local target becomes :func:`mcss_planning.idwa.escape_target` (window point maximising
+  clearance-weighted progress, or a back-off point) for ``escape_hold_cycles`` cycles, in AVOID.
+* The arc length s_min of the "unpassed part" (§6.4) is the largest projection reached so far.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+from typing import List, Optional, Tuple
+
+import numpy as np
+
+from mcss_core.geometry import ObstacleSet
+from mcss_core.trajectory import Trajectory
+
+from mcss_planning.dwa import DwaParams, dwa_decide
+from mcss_planning.idwa import (MODE_AVOID, MODE_REJOIN, MODE_TRACK, Decision, GlobalPath, IdwaParams,
+                                IdwaPlanner, LocalWorld, _p_gg)
+from mcss_planning.tracking import ObstacleTracker, PredictedObstacles, TrackerParams
+
+__all__ = ["MODE_DWA", "EXECUTOR_MODES", "REASONS", "TrackLaw", "StepRecord", "ExecutionResult", "execute_path",
+           "with_dynamic_speeds", "execute_with_dynamic_speeds"]
+
+MODE_DWA = "DWA"
+EXECUTOR_MODES = ("idwa", "track_only", "dwa")
+REASONS = ("reached", "collision", "timeout", "stuck")
+
+
+# ---------------------------------------------------------------------------------------------------
+# TRACK time law (§4.3) with a non-zero initial speed
+# ---------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class TrackLaw:
+    """Trapezoidal arc-length law from (s0, v0) to rest at the path end L (spec §4.3) [DESIGN CHOICE].
+
+    Phase 1 changes the speed from v0 to the peak v_p = min(v_nom, sqrt((2·a·L_rem + v0²)/2)) at ±a_max
+    (v_p = v_nom if v0 > v_nom), phase 2 cruises at v_p, phase 3 decelerates to 0 at a_max. If even an
+    immediate stop at a_max would overshoot (v0² > 2·a·L_rem), it decelerates at v0²/(2·L_rem) > a_max
+    (``over_decelerates``). From v0 = 0, s0 = 0 this is the §4.3 trapezoid.
+    """
+
+    s0_m: float
+    v0_mps: float
+    length_m: float
+    v_nom_mps: float
+    a_max_mps2: float
+
+    def __post_init__(self) -> None:
+        rem = max(0.0, self.length_m - self.s0_m)
+        v0 = max(0.0, float(self.v0_mps))
+        a = float(self.a_max_mps2)
+        if rem <= 0.0:
+            phases = (0.0, 0.0, 0.0, 0.0, a, 0.0)
+        elif v0 * v0 >= 2.0 * a * rem:
+            a3 = v0 * v0 / (2.0 * rem)
+            phases = (0.0, 0.0, v0 / a3, v0, a3, 0.0)
+        else:
+            vp = self.v_nom_mps if v0 > self.v_nom_mps else min(self.v_nom_mps, math.sqrt((2 * a * rem + v0 * v0) / 2))
+            t1 = abs(vp - v0) / a
+            d1 = 0.5 * (v0 + vp) * t1
+            d3 = vp * vp / (2 * a)
+            t2 = max(0.0, rem - d1 - d3) / vp
+            phases = (t1, t2, vp / a, vp, a, d1)
+        object.__setattr__(self, "v0_mps", v0)
+        object.__setattr__(self, "_phases", phases)
+
+    @property
+    def over_decelerates(self) -> bool:
+        return self._phases[4] > self.a_max_mps2 * (1 + 1e-12)
+
+    @property
+    def duration_s(self) -> float:
+        t1, t2, t3 = self._phases[:3]
+        return t1 + t2 + t3
+
+    def arc_length_at(self, tau_s) -> np.ndarray:
+        """s(τ) for τ >= 0 since the law started (clipped to L after the end)."""
+        tau = np.maximum(np.asarray(tau_s, dtype=float), 0.0)
+        t1, t2, t3, vp, a3, d1 = self._phases
+        v0, a = self.v0_mps, self.a_max_mps2
+        acc1 = (vp - v0) / t1 if t1 > 0 else 0.0
+        tt1 = np.minimum(tau, t1)
+        s = v0 * tt1 + 0.5 * acc1 * tt1 * tt1
+        tt2 = np.clip(tau - t1, 0.0, t2)
+        s = s + vp * tt2
+        tt3 = np.clip(tau - t1 - t2, 0.0, t3)
+        s = s + vp * tt3 - 0.5 * a3 * tt3 * tt3
+        return np.minimum(self.s0_m + s, self.length_m)
+
+
+@dataclass(frozen=True)
+class _Offset:
+    """Cubic Hermite offset o(τ) from (o0, o0') to (0, 0) over T (REJOIN → TRACK blend)."""
+
+    o0: np.ndarray
+    do0: np.ndarray
+    duration_s: float
+
+    @staticmethod
+    def zero() -> "_Offset":
+        return _Offset(np.zeros(3), np.zeros(3), 0.0)
+
+    @staticmethod
+    def blend(o0: np.ndarray, do0: np.ndarray, a_max: float, min_duration_s: float) -> "_Offset":
+        n0, n1 = float(np.linalg.norm(o0)), float(np.linalg.norm(do0))
+        # |o''| <= (6|o0| + 4T|o0'|)/T² <= a_max  ⇔  a T² − 4|o0'| T − 6|o0| >= 0
+        t_min = (4 * n1 + math.sqrt(16 * n1 * n1 + 24 * a_max * n0)) / (2 * a_max)
+        return _Offset(np.asarray(o0, dtype=float), np.asarray(do0, dtype=float), max(min_duration_s, t_min))
+
+    def at(self, tau_s) -> np.ndarray:
+        tau = np.asarray(tau_s, dtype=float)
+        if self.duration_s <= 0.0:
+            return np.zeros(tau.shape + (3,))
+        u = np.clip(tau / self.duration_s, 0.0, 1.0)[..., None]
+        h00 = 2 * u ** 3 - 3 * u ** 2 + 1
+        h10 = u ** 3 - 2 * u ** 2 + u
+        return h00 * self.o0 + h10 * self.duration_s * self.do0
+
+
+# ---------------------------------------------------------------------------------------------------
+# Results
+# ---------------------------------------------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class StepRecord:
+    """One Δt step from ``t_s`` to ``t_s + Δt``.
+
+    ``mode`` TRACK / AVOID / REJOIN (idwa, track_only) or DWA; ``velocity_mps`` the velocity held over the
+    step; ``cycle`` True when a cycle E started at this step, with ``collision_predicted`` its §6.5 result;
+    ``local_target_m``/``target_source`` the active P_lg (None/'' in TRACK; q_e/'goal' for DWA); ``n_candidates`` /
+    ``n_admissible`` / ``feasible`` / ``score`` of the IDWA/DWA decision (0/0/True/nan in TRACK);
+    ``n_tracked`` detected moving obstacles; ``decision`` the full :class:`Decision` when
+    ``record_decisions=True``.
+    """
+
+    t_s: float
+    mode: str
+    velocity_mps: np.ndarray
+    cycle: bool
+    collision_predicted: bool
+    local_target_m: Optional[np.ndarray]
+    target_source: str
+    escape: bool
+    n_candidates: int
+    n_admissible: int
+    feasible: bool
+    score: float
+    n_tracked: int
+    decision: Optional[Decision] = None
+
+
+@dataclass(frozen=True, eq=False)
+class ExecutionResult:
+    """Executed time-stamped trajectory and per-step records (spec §6.5, §7).
+
+    ``trajectory`` (t_s, positions_m) with ``velocities_mps`` (N, 3) the state velocity at each sample (the
+    velocity held over the step that ends there; 0 at t = 0). ``static_clearance_m`` / ``dynamic_clearance_m``
+    (N,) Eq. 7 clearances of the payload at each executed sample against the static obstacles and the moving
+    obstacles at their TRUE positions (+inf without obstacles); ``min_*`` their minima. ``modes`` the mode of
+    each of the N − 1 steps; ``n_avoid_cycles`` cycles E that ended in AVOID; ``runtime_s`` wall-clock time
+    of the execution loop.
+    """
+
+    trajectory: Trajectory
+    velocities_mps: np.ndarray
+    success: bool
+    reason: str
+    modes: Tuple[str, ...]
+    n_avoid_cycles: int
+    n_escapes: int
+    static_clearance_m: np.ndarray
+    dynamic_clearance_m: np.ndarray
+    runtime_s: float
+    steps: Tuple[StepRecord, ...]
+    executor_mode: str
+    path_length_m: float
+    t_max_s: float
+
+    @property
+    def t_s(self) -> np.ndarray:
+        return self.trajectory.t_s
+
+    @property
+    def positions_m(self) -> np.ndarray:
+        return self.trajectory.positions_m
+
+    @property
+    def min_static_clearance_m(self) -> float:
+        return float(np.min(self.static_clearance_m))
+
+    @property
+    def min_dynamic_clearance_m(self) -> float:
+        return float(np.min(self.dynamic_clearance_m))
+
+    @property
+    def collided(self) -> bool:
+        return self.min_static_clearance_m < 0.0 or self.min_dynamic_clearance_m < 0.0
+
+    @property
+    def duration_s(self) -> float:
+        return self.trajectory.duration_s
+
+    @property
+    def length_m(self) -> float:
+        return self.trajectory.length_m
+
+
+# ---------------------------------------------------------------------------------------------------
+# Scenario helpers (Fig. 13 speed sweep)
+# ---------------------------------------------------------------------------------------------------
+
+def with_dynamic_speeds(scenario, *, speed_mps: Optional[float] = None, scale: Optional[float] = None):
+    """The scenario with every moving obstacle's speed overridden (``speed_mps``) or multiplied
+    (``scale``) (spec §10.4 Fig. 13 sweep). Exactly one of the two must be given."""
+    if (speed_mps is None) == (scale is None):
+        raise ValueError("with_dynamic_speeds: give exactly one of speed_mps or scale")
+    value = float(speed_mps if speed_mps is not None else scale)
+    if not math.isfinite(value) or value < 0.0:
+        name = "speed_mps" if speed_mps is not None else "scale"
+        raise ValueError(f"{name}: expected a non-negative finite number, got {value!r}")
+    dyn = tuple(replace(d, speed_mps=value if speed_mps is not None else d.speed_mps * value)
+                for d in scenario.dynamic_obstacles)
+    return replace(scenario, dynamic_obstacles=dyn)
+
+
+def execute_with_dynamic_speeds(scenario, global_path_points, params: Optional[IdwaParams] = None,
+                                rng: Optional[np.random.Generator] = None, *, speed_mps: Optional[float] = None,
+                                scale: Optional[float] = None, **kwargs) -> ExecutionResult:
+    """:func:`execute_path` on :func:`with_dynamic_speeds` (scenario, speed_mps=..., or scale=...)."""
+    return execute_path(with_dynamic_speeds(scenario, speed_mps=speed_mps, scale=scale), global_path_points,
+                        params, rng, **kwargs)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The executor
+# ---------------------------------------------------------------------------------------------------
+
+class _TrueObstacles:
+    """Eq. 7 clearance of the payload against the static and the TRUE moving obstacles at time t."""
+
+    def __init__(self, world: LocalWorld, dynamic_obstacles):
+        self.world = world
+        self.dyn = tuple(dynamic_obstacles)
+        self.base = ObstacleSet.from_shapes([d.shape for d in self.dyn]) if self.dyn else None
+
+    def static(self, p: np.ndarray) -> float:
+        return float(self.world.static_clearance(p))
+
+    def dynamic(self, p: np.ndarray, t: float) -> float:
+        if not self.dyn:
+            return math.inf
+        refs = np.stack([np.asarray(d.position_at(t), dtype=float) for d in self.dyn])
+        return float(self.world.clearances(p, self.base.at_positions(refs)).min())
+
+
+def _start_track(path: GlobalPath, p: np.ndarray, v: np.ndarray, s: float, pr: IdwaParams):
+    """TRACK from arc length s with the current state (p, v): the law takes the forward tangential speed,
+    the offset blend takes the rest of the position and velocity mismatch (module docstring)."""
+    tan = path.tangent_at(s)
+    vt = max(0.0, float(v @ tan))
+    law = TrackLaw(s, vt, path.length_m, pr.v_nom_mps, pr.a_max_mps2)
+    return law, _Offset.blend(p - path.point_at(s), v - vt * tan, pr.a_max_mps2, pr.cycle_s)
+
+
+def _check_endpoint(name: str, given: np.ndarray, expected, tol: float) -> None:
+    e = np.asarray(expected, dtype=float)
+    if float(np.linalg.norm(given - e)) > tol:
+        raise ValueError(f"global_path_points: the {name} {given.tolist()} is not within ε_goal = {tol} of the "
+                         f"scenario {name} {e.tolist()}")
+
+
+def execute_path(scenario, global_path_points, params: Optional[IdwaParams] = None,
+                 rng: Optional[np.random.Generator] = None, *, mode: str = "idwa",
+                 tracker_params: Optional[TrackerParams] = None, collision_mode: str = "exact",
+                 dwa_params: Optional[DwaParams] = None, record_decisions: bool = False) -> ExecutionResult:
+    """Execute ``global_path_points`` (M, 3) from the scenario start in simulated time (spec §6.5, §7).
+
+    Args:
+        scenario: a :class:`mcss_core.config.Scenario` (static obstacles known; moving ones seen via the
+            tracker only).
+        global_path_points: Γ as a polyline; its ends must be within ε_goal of the scenario start/goal.
+        params: IDWA parameters (default :class:`IdwaParams`).
+        rng: generator for the tracker noise (required unless ``mode='track_only'``).
+        mode: 'idwa' (default), 'track_only' or 'dwa'.
+        tracker_params: default ``TrackerParams(rate_hz=1/E, sensing_radius_m=params.sensing_radius_m)``.
+        collision_mode: 'exact' (default) or 'paper' (§3.2), for IDWA's clearances and the true check.
+        dwa_params: for mode 'dwa' (default ``DwaParams.from_idwa(params)``).
+        record_decisions: keep every full :class:`Decision` in the step records.
+    """
+    if mode not in EXECUTOR_MODES:
+        raise ValueError(f"mode: expected one of {EXECUTOR_MODES}, got {mode!r}")
+    pr = IdwaParams() if params is None else params
+    if not isinstance(pr, IdwaParams):
+        raise ValueError(f"params: expected IdwaParams, got {type(pr).__name__}")
+    if rng is None and mode != "track_only":
+        raise ValueError("rng: a numpy.random.Generator is required for the tracker noise")
+    if rng is not None and not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    path = GlobalPath(global_path_points)
+    _check_endpoint("start", path.start_m, scenario.start_m, pr.goal_tolerance_m)
+    _check_endpoint("goal", path.end_m, scenario.goal_m, pr.goal_tolerance_m)
+    tp = TrackerParams(rate_hz=1.0 / pr.cycle_s, sensing_radius_m=pr.sensing_radius_m) \
+        if tracker_params is None else tracker_params
+    dp = DwaParams.from_idwa(pr) if dwa_params is None else dwa_params
+    if mode == "dwa" and abs(dp.dt_s - pr.dt_s) > 1e-12:
+        raise ValueError(f"dwa_params.dt_s: must equal params.dt_s = {pr.dt_s}, got {dp.dt_s}")
+
+    world = LocalWorld.from_scenario(scenario, collision_mode)
+    planner = IdwaPlanner(world, pr)
+    truth = _TrueObstacles(world, scenario.dynamic_obstacles)
+    dyn = scenario.dynamic_obstacles
+    goal = np.asarray(scenario.goal_m, dtype=float)
+    dt, a_max, v_nom = pr.dt_s, pr.a_max_mps2, pr.v_nom_mps
+    L = path.length_m
+    t_max = pr.time_limit_factor * L / v_nom
+    cyc = pr.cycle_steps
+    n_pred = pr.prediction_cycles * cyc
+    eps = 1e-9
+
+    wall0 = time.perf_counter()
+    p = path.start_m.copy()
+    v = np.zeros(3)
+    t = 0.0
+    k = 0
+    times: List[float] = [0.0]
+    positions: List[np.ndarray] = [p.copy()]
+    velocities: List[np.ndarray] = [v.copy()]
+    clear_s: List[float] = [truth.static(p)]
+    clear_d: List[float] = [truth.dynamic(p, 0.0)]
+    steps: List[StepRecord] = []
+    tracker = ObstacleTracker(tp)
+    predicted = PredictedObstacles.empty()
+    state = MODE_DWA if mode == "dwa" else MODE_TRACK
+    law = TrackLaw(0.0, 0.0, L, v_nom, a_max)
+    offset = _Offset.zero()
+    tau = 0.0
+    s_min = 0.0
+    target: Optional[np.ndarray] = None
+    target_source = ""
+    escape_left = 0
+    n_avoid = 0
+    n_escapes = 0
+    progress: List[float] = []       # cost-to-go at each cycle outside TRACK (idwa) / goal distance (dwa)
+    last_approach = math.inf
+    reason = ""
+
+    def done_reason() -> str:
+        if clear_s[-1] < 0.0 or clear_d[-1] < 0.0:
+            return "collision"
+        if float(np.linalg.norm(positions[-1] - goal)) <= pr.goal_tolerance_m:
+            return "reached"
+        if times[-1] > t_max + eps:
+            return "timeout"
+        return ""
+
+    reason = done_reason()
+    while not reason:
+        # ---- perception (tracker rate)
+        if mode != "track_only" and tracker.due(t):
+            tracker = tracker.observe(t, p, dyn, rng)
+            predicted = tracker.predict(dyn)
+        is_cycle = k % cyc == 0
+        collision_predicted = False
+        escape_now = False
+        # ---- cycle E (§6.5)
+        if mode == "idwa" and is_cycle:
+            if state == MODE_TRACK:
+                law_p, tau_p, off_p = law, tau, offset
+            else:
+                s_proj, _ = path.project(p, s_min)
+                law_p = TrackLaw(s_proj, float(v @ path.tangent_at(s_proj)), L, v_nom, a_max)
+                tau_p, off_p = 0.0, _Offset.zero()
+            rel = dt * np.arange(n_pred + 1)
+            pred_pos = path.point_at(law_p.arc_length_at(tau_p + rel)) + off_p.at(tau_p + rel)
+            collision_predicted, _ = planner.path_collision_predicted(pred_pos, t + rel, predicted)
+            s_star, dev = path.project(p, s_min)
+            if escape_left > 0 and (collision_predicted or dev > pr.join_tolerance_m):
+                state = MODE_AVOID
+                escape_left -= 1
+                n_avoid += 1
+            elif collision_predicted:
+                state = MODE_AVOID
+                n_avoid += 1
+                lt = planner.local_target(p, t, path, s_min, predicted)
+                target, target_source = lt.point_m, lt.source
+            elif state in (MODE_AVOID, MODE_REJOIN) and dev > pr.join_tolerance_m:
+                state = MODE_REJOIN
+                target, target_source = _p_gg(path, p, s_min, pr)[0], "global"
+                escape_left = 0
+            else:
+                if state != MODE_TRACK:
+                    law, offset = _start_track(path, p, v, s_star, pr)
+                    tau = 0.0
+                state = MODE_TRACK
+                target, target_source = None, ""
+                escape_left = 0
+            # stuck detection and escape (outside TRACK)
+            if state == MODE_TRACK:
+                progress.clear()
+            else:
+                ctg, _ = path.cost_to_go(p, s_min)
+                progress.append(ctg)
+                kc = pr.stuck_cycles
+                if len(progress) > pr.stuck_fail_cycles and \
+                        progress[-1 - pr.stuck_fail_cycles] - ctg < pr.stuck_progress_m:
+                    reason = "stuck"
+                    break
+                if escape_left == 0 and len(progress) > kc and progress[-1 - kc] - ctg < pr.stuck_progress_m \
+                        and last_approach < pr.stuck_speed_mps:
+                    lt = planner.escape_target(p, t, path, s_min, predicted)
+                    target, target_source = lt.point_m, lt.source
+                    if state != MODE_AVOID:
+                        n_avoid += 1
+                    state = MODE_AVOID
+                    escape_left = pr.escape_hold_cycles
+                    escape_now = True
+                    n_escapes += 1
+        elif mode == "dwa" and is_cycle:
+            progress.append(float(np.linalg.norm(p - goal)))
+            if len(progress) > pr.stuck_fail_cycles and \
+                    progress[-1 - pr.stuck_fail_cycles] - progress[-1] < pr.stuck_progress_m:
+                reason = "stuck"
+                break
+
+        # ---- one Δt step
+        decision: Optional[Decision] = None
+        if state == MODE_TRACK:
+            tau += dt
+            s = float(law.arc_length_at(tau))
+            p_new = path.point_at(s) + offset.at(tau)
+            v_new = (p_new - p) / dt
+            s_min = max(s_min, s)
+        else:
+            if state == MODE_DWA:
+                decision = dwa_decide(world, p, v, t, goal, predicted, dp)
+            else:
+                decision = planner.decide(p, v, t, target, predicted)
+                last_approach = decision.selected_approach_speed_mps
+            v_new = decision.velocity_mps.copy()
+            p_new = p + v_new * dt
+            if state != MODE_DWA:
+                s_proj, dev = path.project(p_new, s_min)
+                s_min = max(s_min, s_proj)
+        if state == MODE_DWA:
+            rec_target, rec_source = goal.copy(), "goal"
+        elif state == MODE_TRACK or target is None:
+            rec_target, rec_source = None, ""
+        else:
+            rec_target, rec_source = target.copy(), target_source
+        steps.append(StepRecord(
+            t, state, v_new, is_cycle and mode == "idwa", collision_predicted, rec_target, rec_source, escape_now,
+            0 if decision is None else decision.n_candidates, 0 if decision is None else decision.n_admissible,
+            True if decision is None else decision.feasible,
+            math.nan if decision is None else float(decision.total_score[decision.selected_index]),
+            predicted.n_obstacles, decision if record_decisions else None))
+        k += 1
+        t = k * dt
+        p, v = p_new, v_new
+        times.append(t)
+        positions.append(p.copy())
+        velocities.append(v.copy())
+        clear_s.append(truth.static(p))
+        clear_d.append(truth.dynamic(p, t))
+        # REJOIN within ε_join of Γ → TRACK from the projection (blended offset, see module docstring)
+        if state == MODE_REJOIN:
+            s_proj, dev = path.project(p, s_min)
+            if dev <= pr.join_tolerance_m:
+                law, offset = _start_track(path, p, v, s_proj, pr)
+                tau = 0.0
+                state = MODE_TRACK
+                target, target_source = None, ""
+                progress.clear()
+        reason = done_reason()
+
+    runtime = time.perf_counter() - wall0
+    vel = np.asarray(velocities)
+    vel.setflags(write=False)
+    cs = np.asarray(clear_s)
+    cd = np.asarray(clear_d)
+    cs.setflags(write=False)
+    cd.setflags(write=False)
+    return ExecutionResult(
+        trajectory=Trajectory(np.asarray(times), np.asarray(positions)), velocities_mps=vel,
+        success=reason == "reached", reason=reason, modes=tuple(s.mode for s in steps),
+        n_avoid_cycles=n_avoid, n_escapes=n_escapes, static_clearance_m=cs, dynamic_clearance_m=cd,
+        runtime_s=runtime, steps=tuple(steps), executor_mode=mode, path_length_m=L, t_max_s=t_max)
