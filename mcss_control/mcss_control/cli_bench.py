@@ -16,7 +16,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         ("speed", "Fig. 13: moving-obstacle speed against runtime and success"),
                         ("obstacles", "Fig. 19: 3-12 static obstacles"),
                         ("robots", "Fig. 20: 2-5 robots"),
-                        ("dwa", "DWA against SDBO-IDWA on the moving-obstacle scenes")):
+                        ("dwa", "DWA against SDBO-IDWA on the moving-obstacle scenes"),
+                        ("table3", "Table 3: force-position coordination per algorithm, lab tensions")):
         q = b.add_parser(name, help=help_)
         q.add_argument("--runs", type=int, default=100, help="runs per cell (default 100, as the paper)")
         q.add_argument("--jobs", type=int, default=1, help="worker processes (default 1: cleanest timings)")
@@ -42,6 +43,10 @@ def run(args: argparse.Namespace) -> int:
         tables.table2(args.runs, args.jobs, out, algorithms=("pso", "dbo", "sdbo", "sdbo-idwa"))
     elif args.bench == "ablation":
         tables.ablation(args.runs, args.jobs, out)
+    elif args.bench == "table3":
+        from mcss_control.bench_table3 import table3
+
+        table3(args.runs, out)
     elif args.bench == "ompl":
         tables.ompl(args.runs, args.jobs, out)
     else:

@@ -28,6 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--collision", choices=("exact", "paper"), default="exact",
                    help="collision model the planner optimises (results are always checked exactly)")
     p.add_argument("--output", "-o", help="write the JSON here (default: stdout)")
+    p.add_argument("--no-robots", action="store_true",
+                   help="skip the force-position coordination (no robots/tensions_n in the result)")
     p.set_defaults(handler=run)
 
 
@@ -61,7 +63,11 @@ def run(args: argparse.Namespace) -> int:
     else:
         outcome = plan_global(scenario, request, stability=stability_for(scenario))
     doc = plan_result_document(outcome, extra={"algorithm": args.algorithm})
-    text = json.dumps(doc, indent=1)
+    if outcome.trajectory is not None and not getattr(args, "no_robots", False):
+        _add_robots(doc, scenario, outcome, args)
+    from mcss_planning.results import _clean
+
+    text = json.dumps(_clean(doc), indent=1, allow_nan=False)
     if args.output:
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)
         Path(args.output).write_text(text + "\n")
@@ -70,21 +76,53 @@ def run(args: argparse.Namespace) -> int:
     if outcome.evaluation is None:
         raise McssError(outcome.error_code, outcome.error_message)
     summary = (f"mcss plan: {scenario.name} {doc['algorithm_label']} seed {args.seed}: "
-               f"{'success' if outcome.success else 'NOT collision-free'}, length "
+               f"{'success' if doc['success'] else 'NOT successful'}, length "
                f"{doc['path_length_m']:.3f} m, fitness {doc['fitness']:.4f}, collisions {doc['collisions']}, "
                f"min clearance {doc['min_clearance_m']:.3f} m, runtime {doc['runtime_s']:.2f} s")
     print(summary, file=sys.stderr)
-    if not outcome.success:
-        print(f"mcss plan: {outcome.error_message}", file=sys.stderr)
+    if "coordination" in doc:
+        co = doc["coordination"]
+        print(f"mcss plan: robots: tensions {co['tension_min_n']:.1f}..{co['tension_max_n']:.1f} N "
+              f"(limits {co['tension_limits_n'][0]:g}..{co['tension_limits_n'][1]:g}), "
+              f"{'feasible' if co['feasible'] else 'INFEASIBLE'}, {len(co['collision_events'])} cable/end "
+              f"collision event(s), min separation {co['min_robot_separation_m']:.2f} m, "
+              f"coordination {co['runtime_s']:.1f} s", file=sys.stderr)
+    if not doc["success"]:
+        print(f"mcss plan: {(doc['error'] or {}).get('message', outcome.error_message)}", file=sys.stderr)
         return EXIT_NOT_SUCCESSFUL
     return EXIT_OK
+
+
+def _add_robots(doc, scenario, outcome, args) -> None:
+    """Robot-end/joint trajectories and tensions at the same 0.1 s samples (spec §8); collisions and
+    success then count the cables and robot ends too."""
+    from mcss_control.robots_result import coordinate_plan, robots_document
+
+    alg = "sdbo" if args.algorithm in ("sdbo-idwa", "dwa") else args.algorithm
+    try:
+        res = coordinate_plan(scenario, outcome.trajectory, alg, args.seed, args.iterations, args.population)
+    except McssError as exc:
+        doc["success"] = False
+        doc["error"] = {"code": int(exc.code), "name": exc.code.name, "message": f"coordination: {exc.message}"}
+        return
+    robots = robots_document(scenario, res)
+    doc.update(robots)
+    co = robots["coordination"]
+    doc["collisions"] = int(doc["collisions"] or 0) + len(co["collision_events"])
+    doc["min_clearance_m"] = min(doc["min_clearance_m"], co["min_cable_clearance_m"], co["min_end_clearance_m"])
+    if doc["success"] and (co["collision_events"] or not co["feasible"]):
+        doc["success"] = False
+        code = ErrorCode.COLLISION if co["collision_events"] else ErrorCode.TENSION_INFEASIBLE
+        doc["error"] = {"code": int(code), "name": code.name,
+                        "message": f"robots: {len(co['collision_events'])} cable/end collision event(s), "
+                                   f"{co['infeasible_samples']} infeasible sample(s) {co['reasons']}"}
 
 
 def demo(args: argparse.Namespace) -> int:
     """`make demo` until the node graph exists: plan the reference scenario (scenario1) with SDBO."""
     out = Path("results") / "demo_plan_scenario1_sdbo.json"
     ns = argparse.Namespace(scenario="scenario1", algorithm="sdbo", seed=1, iterations=100, population=30,
-                            collision="exact", output=str(out))
+                            collision="exact", output=str(out), no_robots=False)
     rc = run(ns)
     print(f"mcss demo: wrote {out}", file=sys.stderr)
     return rc
