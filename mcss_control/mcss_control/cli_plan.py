@@ -28,20 +28,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--collision", choices=("exact", "paper"), default="exact",
                    help="collision model the planner optimises (results are always checked exactly)")
     p.add_argument("--output", "-o", help="write the JSON here (default: stdout)")
+    p.add_argument("--cable-check", action="store_true",
+                   help="also keep the cables and robot ends (the stability map's least-variance anchors) "
+                        "clear of static obstacles while planning the object path; off by default, as in "
+                        "the spec's global stage")
     p.add_argument("--no-robots", action="store_true",
                    help="skip the force-position coordination (no robots/tensions_n in the result)")
     p.set_defaults(handler=run)
 
 
-def stability_for(scenario, quiet: bool = False):
-    """S_c lookup for a scenario's rig and workspace (cached map, spec §2.5); built on first use."""
+def stability_map_for(scenario, quiet: bool = False):
+    """The cached stability map of a scenario's rig and workspace (spec §2.5); built on first use."""
     from mcss_core.stability import stability_map_for_rig
 
     if not quiet:
         print(f"mcss: loading the stability map of {scenario.rig.name} (built once, then cached)",
               file=sys.stderr)
-    smap = stability_map_for_rig(scenario.rig, workspace=scenario.workspace)
-    return smap.evaluate
+    return stability_map_for_rig(scenario.rig, workspace=scenario.workspace)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -55,13 +58,17 @@ def run(args: argparse.Namespace) -> int:
                         f"--algorithm {args.algorithm!r} is not one of {', '.join(ALGORITHMS)}")
     scenario = load_scenario(args.scenario)
     fused = args.algorithm in ("sdbo-idwa", "dwa")
+    cable_check = bool(getattr(args, "cable_check", False))
     request = PlanRequest(algorithm="sdbo" if fused else args.algorithm, seed=args.seed,
-                          iterations=args.iterations, population=args.population, collision_mode=args.collision)
+                          iterations=args.iterations, population=args.population, collision_mode=args.collision,
+                          cable_check=cable_check)
+    smap = stability_map_for(scenario)
     if fused:
-        outcome = plan_sdbo_idwa(scenario, request, stability_for(scenario),
-                                 mode="idwa" if args.algorithm == "sdbo-idwa" else "dwa")
+        outcome = plan_sdbo_idwa(scenario, request, smap.evaluate,
+                                 mode="idwa" if args.algorithm == "sdbo-idwa" else "dwa",
+                                 anchors=smap.translated_ends)
     else:
-        outcome = plan_global(scenario, request, stability=stability_for(scenario))
+        outcome = plan_global(scenario, request, stability=smap.evaluate, anchors=smap.translated_ends)
     doc = plan_result_document(outcome, extra={"algorithm": args.algorithm})
     if outcome.trajectory is not None and not getattr(args, "no_robots", False):
         _add_robots(doc, scenario, outcome, args)
@@ -122,7 +129,7 @@ def demo(args: argparse.Namespace) -> int:
     """`make demo` until the node graph exists: plan the reference scenario (scenario1) with SDBO."""
     out = Path("results") / "demo_plan_scenario1_sdbo.json"
     ns = argparse.Namespace(scenario="scenario1", algorithm="sdbo", seed=1, iterations=100, population=30,
-                            collision="exact", output=str(out), no_robots=False)
+                            collision="exact", output=str(out), no_robots=False, cable_check=False)
     rc = run(ns)
     print(f"mcss demo: wrote {out} ({'success' if rc == EXIT_OK else 'the plan is not collision-free: see above'})",
           file=sys.stderr)

@@ -303,6 +303,15 @@ class StabilityMap:
         idx = np.clip(np.rint((p - self.origin_m) / self.spacing_m).astype(int), 0, np.array(self.sc.shape) - 1)
         return self.ends_m[idx[..., 0], idx[..., 1], idx[..., 2]]
 
+    def translated_ends(self, points_m) -> np.ndarray:
+        """Approximate robot ends (…, n, 3) for object positions: the ends stored at the nearest grid point,
+        moved by the offset from that grid point (cable directions and lengths kept). NaN where the grid
+        point has no anchor solution. Planners use it to see cables before the coordination stage."""
+        p = _arr(points_m, "points_m")
+        idx = np.clip(np.rint((p - self.origin_m) / self.spacing_m).astype(int), 0, np.array(self.sc.shape) - 1)
+        grid = self.origin_m + self.spacing_m * idx
+        return self.ends_m[idx[..., 0], idx[..., 1], idx[..., 2]] + (p - grid)[..., None, :]
+
     def save(self, path) -> None:
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -26,7 +26,7 @@ import numpy as np
 
 from mcss_core.collision import SystemGeometry
 from mcss_core.config import Scenario
-from mcss_core.geometry import (BodyPenetration, ObstacleSet, body_distances, body_penetration_sums,
+from mcss_core.geometry import (BodyPenetration, ObstacleSet, Sphere, body_distances, body_penetration_sums,
                                 moving_body_penetration_sums)
 
 from .optim.problem import Evaluation, Problem
@@ -85,7 +85,8 @@ class PathFitness:
     def __init__(self, scenario: Scenario, encoding: PathEncoding, *, collision_mode: str = "exact",
                  stability: Optional[StabilityFn] = None, include_dynamic: bool = False,
                  v_nom_mps: float = 0.3, a_max_mps2: float = 0.5, weights: FitnessWeights = FitnessWeights(),
-                 cuboid_divisor: float = 2.0, continuous: bool = True):
+                 cuboid_divisor: float = 2.0, continuous: bool = True,
+                 anchors: Optional[Callable[[np.ndarray], np.ndarray]] = None):
         if collision_mode not in ("exact", "paper"):
             raise ValueError(f"collision_mode: expected 'exact' or 'paper', got {collision_mode!r}")
         if not v_nom_mps > 0:
@@ -98,11 +99,16 @@ class PathFitness:
         self.v_nom_mps = float(v_nom_mps)
         self.a_max_mps2 = float(a_max_mps2)
         self.continuous = bool(continuous)
+        self.anchors = anchors
         self.weights = weights
         self.cuboid_divisor = cuboid_divisor
         self.geometry = SystemGeometry.from_rig(scenario.rig)
         self.body = self.geometry.object_body
         self.margin_m = scenario.rig.safety_margin_m
+        rig = scenario.rig
+        self._attach = np.asarray(rig.attachment_offsets_m, dtype=float)[0]
+        self._cable_size = float(rig.cable.radius_m) + self.margin_m
+        self._end_body = Sphere((0.0, 0.0, 0.0), float(rig.robot_end_radius_m))
         self.static = ObstacleSet.from_shapes(scenario.static_obstacles)
         self._moving = ObstacleSet.from_shapes([d.shape for d in scenario.dynamic_obstacles])
         self.lo = np.asarray(scenario.workspace.min_m, dtype=float)
@@ -174,6 +180,8 @@ class PathFitness:
         margin = self.margin_m + half_gap if self.continuous else np.full(H.shape[:2], self.margin_m)
         pen = body_penetration_sums(H.reshape(-1, 3), self.body, self.static, margin.reshape(-1),
                                     self.collision_mode, self.cuboid_divisor).reshape(H.shape[:2])
+        if self.anchors is not None:
+            pen = pen + self._cable_and_end_penetration(H)
         p_col = (pen * w).sum(axis=1)
         outside = np.maximum(np.maximum(self.centre_lo - H, H - self.hi), 0.0)
         p_bd = (np.sqrt((outside * outside).sum(axis=2)) * w).sum(axis=1)
@@ -208,6 +216,37 @@ class PathFitness:
         return FitnessTerms(fitness=fitness, length_m=length, collision=p_col, stability_deficit=p_st,
                             bounds=p_bd, dynamic=p_dyn, min_stability=s_min,
                             min_static_clearance_m=clear_min, min_dynamic_clearance_m=dmin)
+
+    def _cable_and_end_penetration(self, H: np.ndarray) -> np.ndarray:
+        """(N, S) penetration of the cables and robot-end spheres into the static obstacles, with the ends
+        the anchors function gives for each sample [DESIGN CHOICE: the spec keeps this check off in the
+        global stage; `mcss plan` turns it on because the coordination stage cannot clear a cable that the
+        object path forces through an obstacle]. Cables are capsules (radius r_c + s_th) from the lumped
+        attachment to the end, tested against the obstacles' bounding spheres (conservative and cheap);
+        ends are spheres (r_e + s_th) with exact distances. Samples without an anchor solution add nothing
+        here (the stability term already penalises them)."""
+        K = H.shape[0] * H.shape[1]
+        pts = H.reshape(K, 3)
+        E = np.asarray(self.anchors(pts), dtype=float)  # (K, n, 3)
+        ok = np.all(np.isfinite(E), axis=(1, 2))
+        out = np.zeros(K)
+        if len(self.static) == 0 or not ok.any():
+            return out.reshape(H.shape[:2])
+        A = pts[ok] + self._attach
+        Eo = E[ok]
+        C = self.static.centers_m
+        R = self.static.bounding_radii(2.0)
+        AP = Eo - A[:, None, :]                                      # (k, n, 3)
+        AC = C[None, :, :] - A[:, None, :]                           # (k, m, 3)
+        t = np.einsum("knd,kmd->knm", AP, AC) / np.maximum((AP * AP).sum(axis=2), 1e-12)[:, :, None]
+        t = np.clip(t, 0.0, 1.0)
+        closest = A[:, None, None, :] + t[..., None] * AP[:, :, None, :]   # (k, n, m, 3)
+        d = np.sqrt(((closest - C[None, None]) ** 2).sum(axis=3)) - R[None, None, :]
+        cab = np.maximum(0.0, self._cable_size - d).sum(axis=(1, 2))
+        endpen = body_penetration_sums(Eo.reshape(-1, 3), self._end_body, self.static, self.margin_m,
+                                       "exact").reshape(Eo.shape[:2]).sum(axis=1)
+        out[ok] = cab + endpen
+        return out.reshape(H.shape[:2])
 
     def evaluate(self, X: np.ndarray) -> Evaluation:
         """Optimiser callback: (N, D) waypoint vectors -> fitness and path stability min S_c."""

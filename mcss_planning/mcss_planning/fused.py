@@ -34,7 +34,8 @@ def default_idwa_params(scenario: Scenario) -> IdwaParams:
 
 def plan_sdbo_idwa(scenario: Scenario, request: PlanRequest, stability: Optional[Callable] = None,
                    mode: str = "idwa", idwa_params: Optional[IdwaParams] = None,
-                   tracker_params: Optional[TrackerParams] = None) -> PlanOutcome:
+                   tracker_params: Optional[TrackerParams] = None,
+                   anchors: Optional[Callable] = None) -> PlanOutcome:
     """Plan with request.algorithm (SDBO by default) on the static obstacles only, execute with IDWA
     (mode 'idwa'), or follow the path blindly ('track_only'), or ignore it and run the classic DWA
     toward the goal ('dwa')."""
@@ -51,7 +52,7 @@ def plan_sdbo_idwa(scenario: Scenario, request: PlanRequest, stability: Optional
         glob = None
         path = np.stack([np.asarray(scenario.start_m, float), np.asarray(scenario.goal_m, float)])
     else:
-        glob = plan_global(scenario, static_req, stability)
+        glob = plan_global(scenario, static_req, stability, anchors=anchors)
         if glob.path_points_m is None:
             return replace(glob, algorithm_label=label, runtime_s=time.perf_counter() - t0)
         path = glob.path_points_m
@@ -62,7 +63,7 @@ def plan_sdbo_idwa(scenario: Scenario, request: PlanRequest, stability: Optional
     ex = execute_path(scenario, path, params, rng, mode=mode, tracker_params=tracker_params,
                       collision_mode=request.collision_mode)
     runtime = time.perf_counter() - t0
-    fit = make_fitness(scenario, request, stability)
+    fit = make_fitness(scenario, replace(request, cable_check=False), stability)
     ev = evaluate_trajectory(scenario, ex.trajectory, fit, goal_tolerance_m=params.goal_tolerance_m + 1e-9)
     ok = ev.collisions == 0 and ev.reached_goal and ex.success
     if ok:

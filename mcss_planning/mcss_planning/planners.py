@@ -13,7 +13,7 @@ Offline baselines (and SDBO alone) see the moving obstacles' known motion: P_dyn
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from types import MappingProxyType
 from typing import Any, Callable, Mapping, Optional, Tuple
 
@@ -46,6 +46,7 @@ class PlanRequest:
     a_max_mps2: float = 0.5
     dt_s: float = 0.1
     see_dynamic: bool = True             # offline planners know the moving obstacles' motion (spec §7)
+    cable_check: bool = False            # cables and robot ends in F_obj (spec: off in the global stage)
     algorithm_options: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -113,11 +114,16 @@ class PlanOutcome:
 
 def make_fitness(scenario: Scenario, request: PlanRequest, stability: Optional[Callable] = None,
                  include_dynamic: Optional[bool] = None,
-                 weights: FitnessWeights = FitnessWeights()) -> PathFitness:
+                 weights: FitnessWeights = FitnessWeights(), anchors: Optional[Callable] = None) -> PathFitness:
+    """F_obj for a request. With request.cable_check, `anchors` (object positions -> robot ends, e.g.
+    StabilityMap.translated_ends) is required: no silent fallback to a payload-only check."""
+    if request.cable_check and anchors is None:
+        raise ValueError("cable_check: needs an anchors function (e.g. StabilityMap.translated_ends)")
     encoding = PathEncoding(scenario.start_m, scenario.goal_m, request.n_waypoints, request.n_samples)
     return PathFitness(scenario, encoding, collision_mode=request.collision_mode, stability=stability,
                        include_dynamic=request.see_dynamic if include_dynamic is None else include_dynamic,
-                       v_nom_mps=request.v_nom_mps, a_max_mps2=request.a_max_mps2, weights=weights)
+                       v_nom_mps=request.v_nom_mps, a_max_mps2=request.a_max_mps2, weights=weights,
+                       anchors=anchors if request.cable_check else None)
 
 
 def check_endpoints(scenario: Scenario, start_m=None, goal_m=None) -> None:
@@ -185,7 +191,8 @@ def evaluate_trajectory(scenario: Scenario, trajectory: Trajectory, fitness: Pat
 
 
 def plan_global(scenario: Scenario, request: PlanRequest, stability: Optional[Callable] = None,
-                callback: Optional[Callable[[int, float], Optional[bool]]] = None) -> PlanOutcome:
+                callback: Optional[Callable[[int, float], Optional[bool]]] = None,
+                anchors: Optional[Callable] = None) -> PlanOutcome:
     """Plan, time-parametrise and evaluate one global path. Endpoint problems are returned as a failed
     outcome with their error code (never raised), so batch runs keep going."""
     t0 = time.perf_counter()
@@ -194,14 +201,25 @@ def plan_global(scenario: Scenario, request: PlanRequest, stability: Optional[Ca
     except McssError as exc:
         return PlanOutcome(request, scenario, False, exc.code, exc.message, time.perf_counter() - t0,
                            None, None, None, None)
-    fit = make_fitness(scenario, request, stability)
+    fit = make_fitness(scenario, request, stability, anchors=anchors)
+    if request.cable_check:
+        ends_pen = fit._cable_and_end_penetration(np.stack([scenario.start_m, scenario.goal_m])[None].astype(float))[0]
+        for name, pen, code in (("start", ends_pen[0], ErrorCode.START_OCCUPIED),
+                                ("goal", ends_pen[1], ErrorCode.GOAL_OCCUPIED)):
+            if pen > 0.0:
+                return PlanOutcome(request, scenario, False, code,
+                                   f"with the least-variance robot ends at the {name}, a cable or robot end is "
+                                   f"{pen:.3f} m inside the safety margin of a static obstacle",
+                                   time.perf_counter() - t0, None, None, None, None)
     rng = np.random.default_rng(request.seed)
     res = minimize(request.algorithm, fit.problem(), Termination(max_iterations=request.iterations), rng,
                    population=request.population, callback=callback, **dict(request.algorithm_options))
     samples = fit.encoding.sample(res.best_x[None])[0]
     traj = time_parametrise(samples, request.v_nom_mps, request.a_max_mps2, request.dt_s)
     runtime = time.perf_counter() - t0
-    ev = evaluate_trajectory(scenario, traj, fit)
+    # the reported F_obj is the spec's (payload only) whatever the planner also checked
+    eval_fit = make_fitness(scenario, replace(request, cable_check=False), stability) if request.cable_check else fit
+    ev = evaluate_trajectory(scenario, traj, eval_fit)
     ok = ev.collisions == 0 and ev.reached_goal and float(ev.terms.bounds[0]) == 0.0
     code = ErrorCode.NONE if ok else ErrorCode.NO_VALID_PATH
     msg = "" if ok else _failure_message(ev)

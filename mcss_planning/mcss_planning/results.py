@@ -68,7 +68,7 @@ def plan_result_document(outcome: PlanOutcome, extra: Optional[Dict[str, Any]] =
             "iterations": req.iterations, "population": req.population,
             "collision_mode": req.collision_mode, "n_waypoints": req.n_waypoints,
             "n_samples": req.n_samples, "v_nom_mps": req.v_nom_mps, "a_max_mps2": req.a_max_mps2,
-            "dt_s": req.dt_s, "see_dynamic": req.see_dynamic,
+            "dt_s": req.dt_s, "see_dynamic": req.see_dynamic, "cable_check": req.cable_check,
             "algorithm_options": dict(req.algorithm_options),
         },
     }

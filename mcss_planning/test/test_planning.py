@@ -194,3 +194,28 @@ def test_mcss_plan_cli_writes_the_result_and_rejects_bad_input(tmp_path):
     p = subprocess.run([sys.executable, "-m", "mcss_control.cli", "plan", str(occ)], capture_output=True,
                        text=True, timeout=120)
     assert p.returncode == 2 and "START_OCCUPIED" in p.stderr, p.stderr
+
+
+def test_cable_check_needs_anchors_and_reports_a_start_whose_cables_cross_an_obstacle(scenario1):
+    from mcss_core.collision import SystemGeometry, system_clearances
+    from mcss_core.stability import stability_map_for_rig
+
+    with pytest.raises(ValueError, match="anchors"):
+        make_fitness(scenario1, PlanRequest(cable_check=True))
+    smap = stability_map_for_rig(scenario1.rig, workspace=scenario1.workspace)
+    start = np.asarray(scenario1.start_m, dtype=float)
+    ends = smap.translated_ends(start[None])
+    # independent exact check: at scenario 1's start a least-variance cable crosses a static obstacle
+    attach = np.repeat((start + scenario1.rig.attachment_offsets_m[0])[None, None], 3, axis=1)
+    clr = system_clearances(start[None], ends, attach, ObstacleSet.from_shapes(scenario1.static_obstacles),
+                            SystemGeometry.from_rig(scenario1.rig), "exact")
+    assert clr.cable_clearance_m.min() < 0
+    fit = make_fitness(scenario1, PlanRequest(cable_check=True), smap.evaluate, anchors=smap.translated_ends)
+    assert fit._cable_and_end_penetration(start[None, None])[0, 0] > 0
+    out = plan_global(scenario1, PlanRequest(cable_check=True), smap.evaluate, anchors=smap.translated_ends)
+    assert not out.success and out.error_code == ErrorCode.START_OCCUPIED and "cable" in out.error_message
+    # the same check passes where the cables are clear (scenario 5's start and goal)
+    sc5 = load_scenario("scenario5")
+    fit5 = make_fitness(sc5, PlanRequest(cable_check=True), smap.evaluate, anchors=smap.translated_ends)
+    ends_pen = fit5._cable_and_end_penetration(np.stack([sc5.start_m, sc5.goal_m])[None].astype(float))
+    assert np.all(ends_pen == 0.0)
