@@ -38,22 +38,23 @@ def _one(scenario, smap, alg: str, seed: int) -> Dict:
     return rec
 
 
-def table3(runs: int = 100, out_dir: Path = Path("docs"), name: str = "table3") -> Dict:
+def table3(runs: int = 100, out_dir: Path = Path("docs"), scenario: str = "scenario1") -> Dict:
+    name = "table3" if scenario == "scenario1" else f"table3_{scenario}"
     (out_dir / "data").mkdir(parents=True, exist_ok=True)
-    sc = load_scenario("scenario1")
+    sc = load_scenario(scenario)
     smap = stability_map_for_rig(sc.rig, workspace=sc.workspace).evaluate
     t0 = time.perf_counter()
     recs: List[Dict] = []
     for alg in ALGS:
-        for seed in seeds_for("scenario1", runs):
+        for seed in seeds_for(scenario, runs):
             recs.append(_one(sc, smap, alg, seed))
     lab = load_scenario("lab")
     lab_map = stability_map_for_rig(lab.rig, workspace=lab.workspace).evaluate
     lab_recs = [_one(lab, lab_map, "sdbo-idwa", seed) for seed in seeds_for("lab", max(3, runs // 5))]
     elapsed = time.perf_counter() - t0
     keys = ["total_length_m", "fitness", "average_curvature_radius_m"]
-    lines = [f"# Table 3: force–position coordination (scenario 1)", "",
-             f"Command: `mcss bench table3 --runs {runs}` ({elapsed:.0f} s). {machine_line()}.", "",
+    lines = [f"# Table 3: force–position coordination ({scenario})", "",
+             f"Command: `mcss bench table3 --scenario {scenario} --runs {runs}` ({elapsed:.0f} s). {machine_line()}.", "",
              "Each run: the algorithm plans the object path (SDBO–IDWA: executed with IDWA), then the same "
              "algorithm optimises the robot-end offsets (spec §8.4; SDBO for SDBO–IDWA) on 100 samples. "
              "'optimal' = the run with the lowest F_rob among runs whose robots are feasible and collision-free.",

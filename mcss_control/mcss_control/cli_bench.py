@@ -22,6 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--runs", type=int, default=100, help="runs per cell (default 100, as the paper)")
         q.add_argument("--jobs", type=int, default=1, help="worker processes (default 1: cleanest timings)")
         q.add_argument("--out", default="docs", help="output folder (default docs/)")
+        if name == "table3":
+            q.add_argument("--scenario", default="scenario1", help="scenario (default scenario1, as the paper)")
         if name == "table4":
             q.add_argument("--static", action="store_true",
                            help="global planners only (PSO, DBO, IDBO, SDBO), no SDBO-IDWA")
@@ -46,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.bench == "table3":
         from mcss_control.bench_table3 import table3
 
-        table3(args.runs, out)
+        table3(args.runs, out, scenario=args.scenario)
     elif args.bench == "ompl":
         tables.ompl(args.runs, args.jobs, out)
     else:

@@ -319,7 +319,7 @@ def _make_shape(kind: str, ref: Tuple[float, float, float], sizes: Tuple[float, 
 def generate_layout(seed: int, n: int, start, goal, workspace: Workspace, object_clearance_m: float,
                     gap_m: float = 0.55, min_block: int = 3, voxel_m: float = 0.1, max_tries: int = 1000, *,
                     length_scale: float = 1.0, round_decimals: Optional[int] = 4,
-                    max_candidates: int = 20000) -> GeneratedLayout:
+                    max_candidates: int = 20000, rig=None) -> GeneratedLayout:
     """Run the §10.7 generator and return the layout with its diagnostics (see the module docstring).
 
     DESIGN CHOICE keyword options (spec defaults): ``gap_m=0.55``, ``min_block=3``, ``voxel_m=0.1``.
@@ -328,6 +328,11 @@ def generate_layout(seed: int, n: int, start, goal, workspace: Workspace, object
     ``round_decimals`` rounds every obstacle coordinate/size when drawn (None: no rounding).
     ``max_candidates`` bounds the candidate draws of one attempt (an attempt that cannot place n obstacles
     is invalid). Raises :class:`GenerationError` if no valid layout is found in ``max_tries`` attempts.
+
+    ``rig`` [DESIGN CHOICE, not in spec §10.7]: when given, a layout is also rejected if, with the rig's
+    least-variance robot ends at the start or the goal (spec §2.5), a cable (capsule) or a robot-end sphere
+    comes within the safety margin of an obstacle (exact geometry). Without it the payload can be clear at
+    the start while a cable runs through an obstacle, and no motion can then start collision-free.
     """
     seed = _check_int(seed, "seed", 0)
     n = _check_int(n, "n", 1)
@@ -350,6 +355,7 @@ def generate_layout(seed: int, n: int, start, goal, workspace: Workspace, object
     rnd = _rounder(round_decimals)
     endpoint_extra = _ENDPOINT_EXTRA_M * scale
 
+    endpoint_cables = None if rig is None else _endpoint_cables(rig, qs, qe)
     lo, hi = workspace.min_m, workspace.max_m
     qs_t, qe_t = tuple(qs.tolist()), tuple(qe.tolist())
     rng = np.random.default_rng(seed)
@@ -375,14 +381,37 @@ def generate_layout(seed: int, n: int, start, goal, workspace: Workspace, object
         n_block = int(np.count_nonzero(corridor_blocking(obstacles[:_FIRST_K], qs, qe, dc)))
         if n_block < min_block:
             continue
+        if endpoint_cables is not None and not endpoint_cables(obstacles):
+            continue
         res = voxel_astar(obstacles, qs, qe, workspace, dc, voxel)
         if not res.found:
             continue
         params = {"n": n, "object_clearance_m": dc, "gap_m": gap, "min_block": min_block, "voxel_m": voxel,
                   "max_tries": max_tries, "length_scale": scale, "round_decimals": round_decimals,
-                  "max_candidates": max_candidates}
+                  "max_candidates": max_candidates, "endpoint_cables_clear_for_rig": None if rig is None else rig.name}
         return GeneratedLayout(tuple(obstacles), seed, attempt, n_block, res.length_m, res.path_m, params)
     raise GenerationError(f"no valid layout for seed {seed} with {n} obstacles in {max_tries} attempts")
+
+
+def _endpoint_cables(rig, qs: np.ndarray, qe: np.ndarray):
+    """A predicate obstacles -> True when the cables and robot ends of the least-variance configurations at
+    qs and qe keep the safety margin to every obstacle (exact distances)."""
+    from .collision import SystemGeometry, system_clearances
+    from .statics import place_anchors_rig
+
+    pts = np.stack([qs, qe])
+    placement = place_anchors_rig(rig, pts)
+    if not np.all(placement.feasible):
+        raise GenerationError(f"no feasible robot-end placement at the start or goal: {list(placement.reason)}")
+    ends = placement.ends_m
+    attach = np.repeat((pts + rig.attachment_offsets_m[0])[:, None, :], ends.shape[1], axis=1)
+    geom = SystemGeometry.from_rig(rig)
+
+    def clear(obstacles) -> bool:
+        c = system_clearances(pts, ends, attach, ObstacleSet.from_shapes(obstacles), geom, "exact")
+        return bool(c.cable_clearance_m.min() >= 0.0 and c.end_clearance_m.min() >= 0.0)
+
+    return clear
 
 
 def generate_obstacles(seed: int, n: int, start, goal, workspace: Workspace, object_clearance_m: float,
@@ -468,7 +497,7 @@ def build_shipped_scenarios(out_dir: Union[str, os.PathLike], *, verbose: bool =
         rig = load_rig(rig_name)
         t0 = time.perf_counter()
         lay = generate_layout(seed, n, qs, qe, ws, rig.object_clearance_m, gap_m=0.55 * scale,
-                              min_block=3, voxel_m=0.1 * scale, length_scale=scale)
+                              min_block=3, voxel_m=0.1 * scale, length_scale=scale, rig=rig)
         layouts[key] = (lay, time.perf_counter() - t0)
     written: Dict[str, Path] = {}
     for name, key, count, desc in _SHIPPED:
@@ -529,6 +558,9 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--gap", type=float, default=0.55, help="bounding-sphere gap between obstacles (m)")
     p.add_argument("--min-block", type=int, default=3, help="min obstacles of the first 6 on the corridor")
     p.add_argument("--voxel", type=float, default=0.1, help="A* lattice spacing (m)")
+    p.add_argument("--payload-only", action="store_true",
+                   help="the spec's rules only: do not require the cables and robot ends at the start and goal "
+                        "to clear the obstacles")
     p.add_argument("--length-scale", type=float, default=1.0, help="scale of the sampling distributions")
     p.add_argument("--max-tries", type=int, default=1000, help="maximum generation attempts")
     p.add_argument("--name", default=None, help="scenario name (default: output file stem)")
@@ -571,7 +603,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         t0 = time.perf_counter()
         lay = generate_layout(args.seed, args.count, args.start, args.goal, ws, dc, gap_m=args.gap,
                               min_block=args.min_block, voxel_m=args.voxel, max_tries=args.max_tries,
-                              length_scale=args.length_scale)
+                              length_scale=args.length_scale, rig=None if args.payload_only else rig)
         seconds = time.perf_counter() - t0
         rig_ref = args.rig if isinstance(args.rig, str) and Path(args.rig).suffix == "" else \
             os.path.abspath(args.rig)

@@ -122,8 +122,37 @@ def test_shipped_nested_sets_and_layouts():
     assert (s1.seed, s2.seed, load_scenario("env_8x8x9").seed, load_scenario("env_10x10x9").seed,
             load_scenario("lab").seed) == (0, 1, 2, 3, 4)
     # the shipped seed-0 layout is what the generator returns for seed 0 (prefix property included)
-    lay = generate_obstacles(0, 12, A[0], A[1], WS, load_rig("paper_sim").object_clearance_m)
+    rig = load_rig("paper_sim")
+    lay = generate_obstacles(0, 12, A[0], A[1], WS, rig.object_clearance_m, rig=rig)
     assert tuple(lay) == s1.static_obstacles
+
+
+def test_shipped_scenarios_keep_the_endpoint_cables_clear():
+    """With the least-variance robot ends at the start and goal, no cable or robot end of any shipped
+    scenario comes within the safety margin of a static obstacle (exact geometry), so every motion can
+    start and end collision-free. The spec's rules alone allowed a cable through an obstacle at (0,2,1)."""
+    from mcss_core.collision import SystemGeometry, system_clearances
+    from mcss_core.geometry import ObstacleSet
+    from mcss_core.statics import place_anchors_rig
+
+    for name in ("scenario1", "scenario2", "scenario3", "scenario4", "scenario5", "scenario6", "env_8x8x9",
+                 "env_10x10x9", "lab"):
+        sc = load_scenario(name)
+        pts = np.stack([sc.start_m, sc.goal_m]).astype(float)
+        pl = place_anchors_rig(sc.rig, pts)
+        assert np.all(pl.feasible), name
+        attach = np.repeat((pts + sc.rig.attachment_offsets_m[0])[:, None, :], sc.rig.n_robots, axis=1)
+        c = system_clearances(pts, pl.ends_m, attach, ObstacleSet.from_shapes(sc.static_obstacles),
+                              SystemGeometry.from_rig(sc.rig), "exact")
+        assert c.cable_clearance_m.min() >= 0.0 and c.end_clearance_m.min() >= 0.0, name
+    # and the rule is what makes the difference for seed 0: the payload-only layout fails it
+    rig = load_rig("paper_sim")
+    plain = generate_obstacles(0, 12, A[0], A[1], WS, rig.object_clearance_m)
+    pts = np.stack([A[0], A[1]]).astype(float)
+    pl = place_anchors_rig(rig, pts)
+    attach = np.repeat((pts + rig.attachment_offsets_m[0])[:, None, :], 3, axis=1)
+    c = system_clearances(pts, pl.ends_m, attach, ObstacleSet.from_shapes(plain), SystemGeometry.from_rig(rig))
+    assert c.cable_clearance_m.min() < 0.0
 
 
 # ------------------------------------------------------------------------------------ generator itself
@@ -215,7 +244,7 @@ def test_cli_single_scenario(tmp_path, capsys):
     assert rc == 0, capsys.readouterr().err
     s = load_scenario(out)
     assert s.seed == 5 and len(s.static_obstacles) == 6 and s.rig.name == "paper_sim" and s.name == "gen"
-    assert list(s.static_obstacles) == generate_obstacles(5, 6, B[0], B[1], WS, DC)
+    assert list(s.static_obstacles) == generate_obstacles(5, 6, B[0], B[1], WS, DC, rig=load_rig("paper_sim"))
     assert s.generator["astar_path_length_m"] > 6.0
 
 
