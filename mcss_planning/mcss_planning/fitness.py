@@ -181,7 +181,7 @@ class PathFitness:
         pen = body_penetration_sums(H.reshape(-1, 3), self.body, self.static, margin.reshape(-1),
                                     self.collision_mode, self.cuboid_divisor).reshape(H.shape[:2])
         if self.anchors is not None:
-            pen = pen + self._cable_and_end_penetration(H)
+            pen = pen + self.cable_and_end_penetration(H)
         p_col = (pen * w).sum(axis=1)
         outside = np.maximum(np.maximum(self.centre_lo - H, H - self.hi), 0.0)
         p_bd = (np.sqrt((outside * outside).sum(axis=2)) * w).sum(axis=1)
@@ -217,7 +217,7 @@ class PathFitness:
                             bounds=p_bd, dynamic=p_dyn, min_stability=s_min,
                             min_static_clearance_m=clear_min, min_dynamic_clearance_m=dmin)
 
-    def _cable_and_end_penetration(self, H: np.ndarray) -> np.ndarray:
+    def cable_and_end_penetration(self, H: np.ndarray) -> np.ndarray:
         """(N, S) penetration of the cables and robot-end spheres into the static obstacles, with the ends
         the anchors function gives for each sample [DESIGN CHOICE: the spec keeps this check off in the
         global stage; `mcss plan` turns it on because the coordination stage cannot clear a cable that the

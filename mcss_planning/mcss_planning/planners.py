@@ -203,7 +203,7 @@ def plan_global(scenario: Scenario, request: PlanRequest, stability: Optional[Ca
                            None, None, None, None)
     fit = make_fitness(scenario, request, stability, anchors=anchors)
     if request.cable_check:
-        ends_pen = fit._cable_and_end_penetration(np.stack([scenario.start_m, scenario.goal_m])[None].astype(float))[0]
+        ends_pen = fit.cable_and_end_penetration(np.stack([scenario.start_m, scenario.goal_m])[None].astype(float))[0]
         for name, pen, code in (("start", ends_pen[0], ErrorCode.START_OCCUPIED),
                                 ("goal", ends_pen[1], ErrorCode.GOAL_OCCUPIED)):
             if pen > 0.0:

@@ -219,11 +219,11 @@ def test_cable_check_needs_anchors_and_reports_a_start_whose_cables_cross_an_obs
                             SystemGeometry.from_rig(scenario1.rig), "exact")
     assert clr.cable_clearance_m.min() < 0
     fit = make_fitness(scenario1, PlanRequest(cable_check=True), smap.evaluate, anchors=smap.translated_ends)
-    assert fit._cable_and_end_penetration(start[None, None])[0, 0] > 0
+    assert fit.cable_and_end_penetration(start[None, None])[0, 0] > 0
     out = plan_global(scenario1, PlanRequest(cable_check=True), smap.evaluate, anchors=smap.translated_ends)
     assert not out.success and out.error_code == ErrorCode.START_OCCUPIED and "cable" in out.error_message
     # the same check passes where the cables are clear (scenario 5's start and goal)
     sc5 = load_scenario("scenario5")
     fit5 = make_fitness(sc5, PlanRequest(cable_check=True), smap.evaluate, anchors=smap.translated_ends)
-    ends_pen = fit5._cable_and_end_penetration(np.stack([sc5.start_m, sc5.goal_m])[None].astype(float))
+    ends_pen = fit5.cable_and_end_penetration(np.stack([sc5.start_m, sc5.goal_m])[None].astype(float))
     assert np.all(ends_pen == 0.0)
