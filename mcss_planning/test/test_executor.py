@@ -23,7 +23,7 @@ WS = Workspace((-3.0, -3.0, 0.0), (3.0, 3.0, 6.0))
 STRAIGHT = np.array([[0.0, -2.0, 2.0], [0.0, 2.0, 2.0]])
 # Scenario 1 (§10.2): hand-made path through the static obstacles (from a 0.1 m voxel A* with 0.45 m
 # inflation, shortcut), checked static-collision-free below.
-SCENARIO1_PATH = np.array([[0.0, 2.0, 1.0], [-0.2, -0.1, 1.2], [0.0, -2.0, 3.0]])
+SCENARIO1_PATH = np.array([[0.0, 2.0, 1.0], [0.2, -0.4, 1.2], [0.0, -2.0, 3.0]])  # static-free (>0.1 m), crosses C1
 
 
 T_CROSS = 0.6 + (2.0 - 0.09) / 0.3      # TRACK (v_nom 0.3, a_max 0.5) reaches y = 0 at ≈ 6.97 s
