@@ -57,3 +57,13 @@ def test_reported_configuration_is_physically_consistent(lab_result):
     assert lab_result["success"] == (co["feasible"] and not co["collision_events"]
                                      and lab_result["evaluation"]["reached_goal"]
                                      and not lab_result["evaluation"]["collision_events"])
+
+
+def test_robot_ends_move_continuously(lab_result):
+    """No robot end jumps between consecutive 0.1 s samples (a first sample on another member of the
+    equal-tension family once gave a 1.4 m jump on the paper rig)."""
+    ends = np.stack([np.asarray(r["end_m"]) for r in lab_result["robots"]], axis=1)
+    H = np.asarray(lab_result["object"]["position_m"])
+    end_step = np.linalg.norm(np.diff(ends, axis=0), axis=2).max()
+    obj_step = np.linalg.norm(np.diff(H, axis=0), axis=1).max()
+    assert end_step <= 20.0 * obj_step + 0.02, (end_step, obj_step)

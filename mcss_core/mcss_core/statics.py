@@ -1317,6 +1317,15 @@ def place_anchors_along_problem(prob: AnchorProblem, positions_m, accelerations_
             rows[k].append(o[k][0])
         if o["code"][0] == 0:
             last = o["P"][:1]
+    # The first sample had no predecessor, so it may sit on another member of the flat equal-tension family
+    # than the rest (seen: a 1.4 m robot-end jump between t = 0 and 0.1 s). Re-solve it from sample 1 with
+    # the same continuity term, and keep the result when it is feasible.
+    if N > 1 and initial_ends_m is None and rows["code"][1] == 0:
+        nxt = rows["P"][1][None]
+        o = _solve_batch(prob, A[:1], f[:1], nxt if w_c > 0 else None, w_c, _x_from_ends(prob, nxt, A[:1]), True)
+        if o["code"][0] == 0:
+            for k in keys:
+                rows[k][0] = o[k][0]
     out = {k: np.stack(v) for k, v in rows.items()}
     return _placement(out, A, (N,), n)
 
