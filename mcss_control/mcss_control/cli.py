@@ -79,6 +79,12 @@ def _extra_commands() -> List[Callable[[argparse._SubParsersAction], None]]:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:2] == ["scenario", "generate"]:
+        # the generator has its own parser; argparse's REMAINDER cannot pass options that start with '-'
+        from mcss_core import generator
+
+        return generator.main(argv[2:])
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
