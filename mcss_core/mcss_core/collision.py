@@ -31,18 +31,11 @@ from mcss_core.geometry import (
     min_segment_distances,
     point_distances,
 )
+from mcss_core.validation import non_negative as _nonneg
 
 _OBJECT_SHAPES = ("cylinder", "sphere")
 
 
-def _nonneg(value, field: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field}: expected a non-negative number, got {value!r}") from None
-    if not np.isfinite(v) or v < 0.0:
-        raise ValueError(f"{field}: expected a non-negative finite number, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)

@@ -23,6 +23,8 @@ from typing import Tuple, Union
 
 import numpy as np
 
+from .validation import positive as _positive
+
 Vec3 = Tuple[float, float, float]
 
 
@@ -111,14 +113,6 @@ KIND_NAMES = {KIND_SPHERE: "sphere", KIND_CYLINDER: "cylinder", KIND_CUBOID: "cu
 _INV_PHI = (np.sqrt(5.0) - 1.0) / 2.0  # golden-section ratio 0.618...
 
 
-def _positive(value, field: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field}: expected a positive number, got {value!r}") from None
-    if not np.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{field}: expected a positive finite number, got {value!r}")
-    return v
 
 
 def _check_divisor(cuboid_divisor) -> float:

@@ -18,6 +18,8 @@ from typing import Optional
 import numpy as np
 from scipy.interpolate import CubicSpline
 
+from .validation import positive as _positive
+
 DEFAULT_SG_WINDOW = 5
 DEFAULT_SG_POLYORDER = 2
 DEFAULT_CURVATURE_CAP_M = 10.0
@@ -29,14 +31,6 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-def _positive(value, field: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field}: expected a positive number, got {value!r}") from None
-    if not np.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{field}: expected a positive finite number, got {value!r}")
-    return v
 
 
 def _points(points, field: str, min_count: int = 1) -> np.ndarray:

@@ -20,13 +20,13 @@ Critics (each kept in the :class:`~mcss_planning.idwa.Decision` like IDWA's):
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 from typing import Optional
 
 import numpy as np
 
 from mcss_planning.idwa import (CriticContext, Decision, HeadingCritic, IdwaParams, LocalWorld, VelocityCritic,
+                                horizon_steps, stop_steps,
                                 _check_int, _check_number, _point_clearances, _rollout_core, _scene,
                                 _window_axes, _window_centre_path, _window_from_axes, make_decision)
 from mcss_planning.tracking import PredictedObstacles
@@ -77,11 +77,11 @@ class DwaParams:
 
     @property
     def n_horizon(self) -> int:
-        return int(round(self.horizon_s / self.dt_s))
+        return horizon_steps(self.horizon_s, self.dt_s)
 
     @property
     def n_stop(self) -> int:
-        return max(self.n_horizon, int(math.ceil(self.v_max_mps / (self.a_max_mps2 * self.dt_s) - 1e-9)))
+        return stop_steps(self.horizon_s, self.dt_s, self.v_max_mps, self.a_max_mps2)
 
 
 @dataclass(frozen=True)

@@ -95,6 +95,16 @@ def _check_int(value, name: str, lo: int) -> int:
     return int(value)
 
 
+def horizon_steps(horizon_s: float, dt_s: float) -> int:
+    """Prediction steps J = T_p / Δt of a window planner."""
+    return int(round(horizon_s / dt_s))
+
+
+def stop_steps(horizon_s: float, dt_s: float, v_max_mps: float, a_max_mps2: float) -> int:
+    """Steps checked for the stopping constraint V_a: max(J, ceil(v_max / (a_max·Δt)))."""
+    return max(horizon_steps(horizon_s, dt_s), int(math.ceil(v_max_mps / (a_max_mps2 * dt_s) - 1e-9)))
+
+
 @dataclass(frozen=True)
 class IdwaParams:
     """IDWA parameters (spec §6.1 table, defaults of the paper simulation; :meth:`lab` for §1.3).
@@ -209,12 +219,12 @@ class IdwaParams:
     @property
     def n_horizon(self) -> int:
         """Prediction steps J = T_p / Δt (15)."""
-        return int(round(self.horizon_s / self.dt_s))
+        return horizon_steps(self.horizon_s, self.dt_s)
 
     @property
     def n_stop(self) -> int:
         """Steps checked for V_a: max(J, ceil(v_max / (a_max·Δt))) — a stop from v_max fits in them."""
-        return max(self.n_horizon, int(math.ceil(self.v_max_mps / (self.a_max_mps2 * self.dt_s) - 1e-9)))
+        return stop_steps(self.horizon_s, self.dt_s, self.v_max_mps, self.a_max_mps2)
 
     @property
     def cycle_steps(self) -> int:

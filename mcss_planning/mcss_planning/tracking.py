@@ -28,28 +28,14 @@ from typing import Sequence, Tuple
 import numpy as np
 
 from mcss_core.geometry import ObstacleSet, point_distances
+from mcss_core.validation import non_negative as _nonneg
+from mcss_core.validation import positive as _positive
 
 __all__ = ["TrackerParams", "Track", "ObstacleTracker", "PredictedObstacles"]
 
 
-def _positive(value, field_name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field_name}: expected a positive number, got {value!r}") from None
-    if not math.isfinite(v) or v <= 0.0:
-        raise ValueError(f"{field_name}: expected a positive finite number, got {value!r}")
-    return v
 
 
-def _nonneg(value, field_name: str) -> float:
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{field_name}: expected a non-negative number, got {value!r}") from None
-    if not math.isfinite(v) or v < 0.0:
-        raise ValueError(f"{field_name}: expected a non-negative finite number, got {value!r}")
-    return v
 
 
 @dataclass(frozen=True)
