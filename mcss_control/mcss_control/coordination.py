@@ -934,8 +934,10 @@ def coordinate(scenario: Scenario, object_trajectory: trj.Trajectory, algorithm:
     used_nominal = True
     if algorithm != "nominal":
         opts = dict(params.optimizer_options or {})
+        # the nominal ends (zero offsets) join the initial population: the search starts from them and
+        # its result is never worse than the nominal
         optim = minimize(algorithm, problem.problem(), Termination(max_iterations=int(iterations)), rng,
-                         population=int(population), **opts)
+                         population=int(population), initial_points=zero, **opts)
         if np.isfinite(optim.best_fitness) and optim.best_fitness < nominal_fitness:
             best = np.asarray(optim.best_x, dtype=float)
             used_nominal = False

@@ -727,3 +727,21 @@ def test_bad_evaluate_output_raises():
         minimize("dbo", box_problem(flaky, "flaky"), Termination(3), rng)
     with pytest.raises(ValueError, match="Evaluation.stability"):
         Evaluation(np.zeros(3), np.zeros(2))
+
+
+@pytest.mark.parametrize("algorithm", ALGOS)
+def test_initial_points_join_the_population_and_bound_the_result(algorithm):
+    """A known point given as initial_points is evaluated with the initial population: the initial best
+    is no worse than it, and neither is the result (the coordination's nominal-offsets warm start)."""
+    problem = box_problem(rastrigin, "rastrigin")
+    x0 = np.full((1, D), SHIFT + 0.02)  # near the optimum: far better than any random member
+    f0 = float(rastrigin(x0).fitness[0])
+    plain = run(algorithm, problem, 3, iterations=2, **no_stability_options(algorithm))
+    seeded = minimize(algorithm, problem, Termination(max_iterations=2), np.random.default_rng(3), population=20,
+                      initial_points=x0, **no_stability_options(algorithm))
+    assert plain.initial_best_fitness > f0 + 1.0  # without it the start is far worse...
+    assert seeded.initial_best_fitness == pytest.approx(f0, rel=1e-12)  # ...with it, it is that point
+    assert seeded.best_fitness <= f0
+    with pytest.raises(ValueError, match="initial_points"):
+        minimize(algorithm, problem, Termination(max_iterations=2), np.random.default_rng(3), population=20,
+                 initial_points=np.zeros((1, D + 1)), **no_stability_options(algorithm))

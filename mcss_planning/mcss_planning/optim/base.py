@@ -229,6 +229,23 @@ class Algorithm:
     def clip(self, u: np.ndarray) -> np.ndarray:
         return np.minimum(np.maximum(u, self.lo), self.hi)
 
+    def population_arrays(self) -> Tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
+        """(positions, fitness, stability) of the members that carry the search (the memories), as
+        views the optimiser keeps using; :meth:`include` writes into them."""
+        raise NotImplementedError
+
+    def include(self, u: np.ndarray, f: np.ndarray, s: Optional[np.ndarray]) -> None:
+        """Put the evaluated points ``u`` (normalised) in place of the worst members of the population
+        where they are better, and offer them as the best (``minimize(initial_points=...)``)."""
+        x, fx, sx = self.population_arrays()
+        worst = np.argsort(fx, kind="stable")[::-1][:len(u)]
+        for row, j in enumerate(worst):
+            if f[row] < fx[j]:
+                x[j], fx[j] = u[row], f[row]
+                if sx is not None and s is not None:
+                    sx[j] = s[row]
+        self._offer_best(u, f, s)
+
     def _offer_best(self, u: np.ndarray, f: np.ndarray, s: Optional[np.ndarray]) -> None:
         """Replace the global best by the best of (u, f, s) if strictly better."""
         j = int(f.argmin())
@@ -265,13 +282,17 @@ def available_algorithms() -> Tuple[str, ...]:
 # minimize
 # --------------------------------------------------------------------------------------------------
 def minimize(algorithm: str, problem: Problem, termination: Termination, rng: np.random.Generator,
-             population: int = 30, callback: Optional[Callback] = None, **options: Any) -> OptimResult:
+             population: int = 30, callback: Optional[Callback] = None,
+             initial_points: Optional[np.ndarray] = None, **options: Any) -> OptimResult:
     """Minimise ``problem`` with the named algorithm ('pso', 'dbo', 'idbo', 'sdbo').
 
     rng: the only source of randomness (same generator state → same result).
     population: N_P >= 5 (spec default 30).
     callback(iteration, best_fitness): called after every iteration; returning True stops the run
         (stop_reason 'callback'), e.g. for progress feedback and cancellation.
+    initial_points: optional (k, D) points of the problem's space (k < population) evaluated after the
+        initialisation and put in place of the worst members where better (a known feasible solution,
+        e.g. the nominal robot-end trajectory, so the result is never worse than it).
     options: algorithm keyword options (see each module); unknown or invalid ones raise ValueError.
     """
     cls = get_algorithm(algorithm)
@@ -293,6 +314,15 @@ def minimize(algorithm: str, problem: Problem, termination: Termination, rng: np
     evaluate = BatchEvaluator(problem, space, cls.stability_requirement(resolved))
     algo = cls(resolved, population, space, termination.max_iterations, problem.stability_threshold)
     algo.initialize(evaluate, rng)
+    if initial_points is not None:
+        pts = np.asarray(initial_points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != space.dimension or not 0 < len(pts) < population \
+                or not np.all(np.isfinite(pts)):
+            raise ValueError(f"initial_points: expected k x {space.dimension} finite values with 0 < k < "
+                             f"population ({population}), got shape {pts.shape}")
+        u0 = space.clip(space.to_search(pts))
+        f0, s0 = evaluate(u0)
+        algo.include(u0, f0, s0)
     initial_best = algo.best_f
 
     convergence = []

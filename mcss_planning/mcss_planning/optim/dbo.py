@@ -259,6 +259,9 @@ class DBO(Algorithm):
         self.trial_s = None if s is None else s.copy()
         self._offer_best(self.mem_x, self.mem_f, self.mem_s)
 
+    def population_arrays(self):
+        return self.mem_x, self.mem_f, self.mem_s
+
     # -- steps (hooks) ----------------------------------------------------------------------------
     def rolling_trials(self, r: np.ndarray, worst: np.ndarray) -> np.ndarray:
         """Rollers: DBO Eqs. 1–2 (unclipped); r: U(0,1) (rolling_rows, n_roll)."""

@@ -72,6 +72,9 @@ class PSO(Algorithm):
         self.p_s = None if s is None else s.copy()
         self._offer_best(self.p_x, self.p_f, self.p_s)
 
+    def population_arrays(self):
+        return self.p_x, self.p_f, self.p_s
+
     def iterate(self, t: int, evaluate: BatchEvaluator, rng: np.random.Generator) -> None:
         o = self.options
         w = inertia_weight(t, self.max_iterations, o["w_start"], o["w_end"])
