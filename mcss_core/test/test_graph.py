@@ -65,3 +65,32 @@ def test_overrides_reach_every_section_that_sets_them(tmp_path):
     assert load_params(path) == out
     with pytest.raises(ParamsError, match="expected NAME:=VALUE"):
         parse_override("dt_s=0.1")
+
+
+def test_shared_validators_name_the_field_and_refuse_what_they_should():
+    from mcss_core import validation as v
+
+    assert v.number(2, "x", gt=1) == 2.0 and v.positive("3.5", "x") == 3.5 and v.non_negative(0, "x") == 0.0
+    for bad, text in ((True, "expected a number"), ("a", "expected a number"), (float("nan"), "must be finite")):
+        with pytest.raises(ValueError, match=f"^x: {text}"):
+            v.number(bad, "x")
+    with pytest.raises(ValueError, match=r"^x: must be > 0.0"):
+        v.positive(0.0, "x")
+    with pytest.raises(ValueError, match=r"^x: must be >= 0 and <= 1"):
+        v.number(2, "x", ge=0, le=1)
+    with pytest.raises(ValueError, match="^n: expected an integer"):
+        v.integer(1.0, "n")
+    with pytest.raises(ValueError, match="^n: must be >= 2"):
+        v.integer(1, "n", ge=2)
+    with pytest.raises(ValueError, match="^b: expected a bool"):
+        v.boolean(1, "b")
+    with pytest.raises(ValueError, match="^m: must be one of a, b"):
+        v.one_of("c", "m", ("a", "b"))
+    with pytest.raises(ValueError, match=r"^p\[1\]: must be finite"):
+        v.vector3([0, float("inf"), 0], "p")
+    with pytest.raises(ValueError, match=r"^q: expected shape \(n, 3\)"):
+        v.array([[1, 2]], "q", (None, 3))
+    with pytest.raises(ValueError, match=r"^q\[0, 1\]: must be finite"):
+        v.array([[1, float("nan"), 3]], "q", (None, 3))
+    with pytest.raises(ValueError, match="^rng: expected a numpy.random.Generator"):
+        v.rng(42)
