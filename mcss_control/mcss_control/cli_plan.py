@@ -103,9 +103,9 @@ def run(args: argparse.Namespace) -> int:
     doc = plan_result_document(outcome, extra=extra)
     if outcome.trajectory is not None and not getattr(args, "no_robots", False):
         _add_robots(doc, scenario, outcome, args)
-    from mcss_planning.results import _clean
+    from mcss_planning.results import json_safe
 
-    text = json.dumps(_clean(doc), indent=1, allow_nan=False)
+    text = json.dumps(json_safe(doc), indent=1, allow_nan=False)
     if args.output:
         Path(args.output).parent.mkdir(parents=True, exist_ok=True)
         Path(args.output).write_text(text + "\n")

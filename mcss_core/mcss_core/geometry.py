@@ -458,7 +458,7 @@ def _align(points: np.ndarray, obs: ObstacleSet, field: str):
     return (p[..., 0], p[..., 1], p[..., 2]), (c[..., 0], c[..., 1], c[..., 2]), out
 
 
-def _signed_distance_core(dx, dy, dz, hx, hy, r, hz, s):
+def signed_distance_core(dx, dy, dz, hx, hy, r, hz, s):
     """Exact signed distance from offsets (dx, dy, dz) (point − centre) to the solid
     (R_xy(hx,hy) ⊕ D_xy(r)) × [−hz, hz] ⊕ B(s).  Negative inside (= −depth to the surface).
 
@@ -494,7 +494,7 @@ def point_distances(points, obstacles: ObstacleSet, mode: str = "exact", cuboid_
     o = obstacles
     if mode == "paper":
         return np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)
-    return _signed_distance_core(dx, dy, dz, o.half_xy_m[:, 0], o.half_xy_m[:, 1], o.radius_xy_m,
+    return signed_distance_core(dx, dy, dz, o.half_xy_m[:, 0], o.half_xy_m[:, 1], o.radius_xy_m,
                                  o.half_z_m, o.rounding_m)
 
 
@@ -524,7 +524,7 @@ def body_distances(centers, body: Shape, obstacles: ObstacleSet, mode: str = "ex
     if mode == "paper":
         return (np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)
                 - bounding_radius(body, cuboid_divisor))
-    return _signed_distance_core(dx, dy, dz, o.half_xy_m[:, 0] + bhx, o.half_xy_m[:, 1] + bhy,
+    return signed_distance_core(dx, dy, dz, o.half_xy_m[:, 0] + bhx, o.half_xy_m[:, 1] + bhy,
                                  o.radius_xy_m + br, o.half_z_m + bhz, o.rounding_m + bs)
 
 
@@ -809,7 +809,7 @@ def segment_distances(a, b, obstacles: ObstacleSet, mode: str = "exact", cuboid_
             (ox, oy, oz), (dx, dy, dz) = seg.off, seg.ab
             for k in range(n):
                 t = np.minimum(k * step, 1.0)
-                best = np.minimum(best, _signed_distance_core(
+                best = np.minimum(best, signed_distance_core(
                     ox + t * dx, oy + t * dy, oz + t * dz, o.half_xy_m[:, 0], o.half_xy_m[:, 1],
                     o.radius_xy_m, o.half_z_m, o.rounding_m))
             out[sl] = best
@@ -911,7 +911,7 @@ def body_penetration_sums(centers, body: Shape, obstacles: ObstacleSet, margin_m
     if mode == "paper":
         dist = np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)[io] - body_r
     else:
-        dist = _signed_distance_core(dx, dy, dz, o.half_xy_m[io, 0] + bhx, o.half_xy_m[io, 1] + bhy,
+        dist = signed_distance_core(dx, dy, dz, o.half_xy_m[io, 0] + bhx, o.half_xy_m[io, 1] + bhy,
                                      o.radius_xy_m[io] + br, o.half_z_m[io] + bhz, o.rounding_m[io] + bs)
     pen = np.maximum(0.0, (margin[ip] if margin.ndim else margin) - dist)
     return np.bincount(ip, weights=pen, minlength=p.shape[0])
@@ -952,7 +952,7 @@ class BodyPenetration:
         else:
             g = [a[near] for a in self._grown]
             dn = d[near]
-            dist = _signed_distance_core(dn[:, 0], dn[:, 1], dn[:, 2], *g)
+            dist = signed_distance_core(dn[:, 0], dn[:, 1], dn[:, 2], *g)
         return float(np.maximum(0.0, self._margin - dist).sum())
 
 
@@ -981,7 +981,7 @@ def moving_body_penetration_sums(centers, body: Shape, template: ObstacleSet, re
         dist = (np.sqrt((d * d).sum(axis=2)) - o.bounding_radii(cuboid_divisor)
                 - bounding_radius(body, cuboid_divisor))
     else:
-        dist = _signed_distance_core(d[..., 0], d[..., 1], d[..., 2], o.half_xy_m[:, 0] + bhx,
+        dist = signed_distance_core(d[..., 0], d[..., 1], d[..., 2], o.half_xy_m[:, 0] + bhx,
                                      o.half_xy_m[:, 1] + bhy, o.radius_xy_m + br, o.half_z_m + bhz,
                                      o.rounding_m + bs)
     return np.maximum(0.0, margin_m - dist).sum(axis=1)

@@ -42,6 +42,7 @@ from typing import Any, Deque, Dict, List, Mapping, Optional, Sequence, Tuple
 import numpy as np
 
 from mcss_core.config import ConfigError, Scenario, load_rig, load_scenario
+from mcss_core.params import ParameterError, ParamSpec
 from mcss_core.geometry import Cuboid, Cylinder, Sphere
 
 from .protocol import (
@@ -80,56 +81,8 @@ OBSTACLE_TRACKER_DEVICE_ID = 1
 
 # ---------------------------------------------------------------------------------------------------
 # parameters
-class DriverConfigError(ValueError):
-    """A parameter (or the file it names) that a node cannot start with; the message names it."""
-
-
-@dataclass(frozen=True)
-class ParamSpec:
-    """One node parameter: name, type (``'string'``, ``'int'``, ``'float'``), default, description and
-    an inclusive numeric range (``min_value``/``max_value``; None = unbounded)."""
-
-    name: str
-    kind: str
-    default: Any
-    description: str
-    min_value: Optional[float] = None
-    max_value: Optional[float] = None
-
-    def __post_init__(self) -> None:
-        if self.kind not in ("string", "int", "float"):
-            raise ValueError(f"ParamSpec.kind: expected 'string', 'int' or 'float', got {self.kind!r}")
-        self.check(self.default)
-
-    def check(self, value: Any) -> Any:
-        """``value`` as this parameter's type (an int is accepted for a float), or
-        :class:`DriverConfigError` naming the parameter and the problem."""
-        name = self.name
-        if self.kind == "string":
-            if not isinstance(value, str):
-                raise DriverConfigError(f"parameter {name}: expected a string, got {type(value).__name__} {value!r}")
-            return value
-        if isinstance(value, bool) or not isinstance(value, numbers.Real):
-            raise DriverConfigError(f"parameter {name}: expected {'an integer' if self.kind == 'int' else 'a number'}"
-                                    f", got {type(value).__name__} {value!r}")
-        if self.kind == "int":
-            if not isinstance(value, numbers.Integral):
-                raise DriverConfigError(f"parameter {name}: expected an integer, got {value!r}")
-            v: Any = int(value)
-        else:
-            v = float(value)
-            if not math.isfinite(v):
-                raise DriverConfigError(f"parameter {name}: must be finite, got {v!r}")
-        if (self.min_value is not None and v < self.min_value) or (self.max_value is not None and v > self.max_value):
-            raise DriverConfigError(f"parameter {name}: must be in [{self.min_value:g}, {self.max_value:g}], "
-                                    f"got {v!r}")
-        return v
-
-    def help_line(self) -> str:
-        rng = ""
-        if self.min_value is not None or self.max_value is not None:
-            rng = f", range [{self.min_value:g}, {self.max_value:g}]"
-        return f"  {self.name} ({self.kind}, default {self.default!r}{rng}): {self.description}"
+#: the drivers' name for a parameter error (one type: mcss_core.params.ParameterError)
+DriverConfigError = ParameterError
 
 
 COMMON_PARAMS: Tuple[ParamSpec, ...] = (

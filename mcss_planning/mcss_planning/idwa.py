@@ -22,7 +22,7 @@ violated. Only the payload is checked here; cables and robot ends are §8's job.
 
 Vectorisation: the window is a tensor-product grid (n_v values per axis), so every per-axis offset of a
 candidate's trajectory to an obstacle depends on one axis index only. The exact signed distance of the
-Minkowski-summed solid (see ``geometry._signed_distance_core``) splits into a 2-D part (x, y indices) and an
+Minkowski-summed solid (see ``geometry.signed_distance_core``) splits into a 2-D part (x, y indices) and an
 interval part (z index), so the (n_v, n_v, n_v, horizon, obstacle) array is formed by a handful of
 broadcast operations (:func:`_grid_clearances`; a test checks it against ``geometry.body_distances``).
 Obstacles whose Lipschitz lower bound (clearance along the window-centre trajectory minus the window's
@@ -525,7 +525,7 @@ def _grid_clearances(p: np.ndarray, axes: np.ndarray, steps_s: np.ndarray, centr
     (``reduce=False``: per obstacle, (n, n_v, n_v, n_v, J)).
 
     Candidate (a, b, c) at step j is at p + steps_s[j]·(axes[0,a], axes[1,b], axes[2,c]); obstacle centres
-    ``centres`` (J or 1, n, 3). Exact mode evaluates the signed distance of ``geometry._signed_distance_core``
+    ``centres`` (J or 1, n, 3). Exact mode evaluates the signed distance of ``geometry.signed_distance_core``
     for the Minkowski sum obstacle ⊕ (−payload), split into its 2-D (x, y) part sa and interval (z) part sz:
     sd = ‖(max(sa,0), max(sz,0))‖ + max(min(sa,0), min(sz,0)) − s; paper mode the centre distance minus
     both bounding radii. Both minus the safety margin. The obstacle axis is the leading one so that the

@@ -27,14 +27,14 @@ def _arr(a) -> Any:
     return np.where(np.isfinite(a), np.round(a, 6), np.nan).tolist()
 
 
-def _clean(obj):
+def json_safe(obj):
     """NaN -> None recursively (JSON has no NaN)."""
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
     if isinstance(obj, list):
-        return [_clean(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
+        return {k: json_safe(v) for k, v in obj.items()}
     return obj
 
 
@@ -91,4 +91,4 @@ def plan_result_document(outcome: PlanOutcome, extra: Optional[Dict[str, Any]] =
                             "best_fitness": _num(outcome.optim.best_fitness)}
     if extra:
         doc.update(extra)
-    return _clean(doc)
+    return json_safe(doc)

@@ -30,7 +30,7 @@ import numpy as np
 from mcss_core.collision import SystemGeometry
 from mcss_core.config import Scenario
 from mcss_core.geometry import ObstacleSet
-from mcss_core.geometry import _signed_distance_core as signed_distance_core  # the exact primitive of §3.2
+from mcss_core.geometry import signed_distance_core  # the exact primitive of §3.2
 
 #: The 26 unit grid directions, in itertools.product((-1, 0, 1), repeat=3) order without (0, 0, 0).
 DIRECTIONS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)], dtype=float)
