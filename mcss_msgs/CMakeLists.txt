@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/CableTensions.msg"
   "msg/SystemStatus.msg"
   "msg/LinkStatus.msg"
+  "msg/LocalPlannerDecision.msg"
   "srv/SolveConfiguration.srv"
   "action/PlanPath.action"
   "action/MoveObject.action"

@@ -1,33 +1,25 @@
 """mission: the `move_object` action (mcss_msgs/MoveObject): check, plan, execute, report.
 
-A goal is checked first (finite coordinates, known planner id, not busy; then it waits, phase
-"waiting_for_supervisor", while the supervisor is absent or STARTING, at most supervisor_wait_s; the
-system not in FAULT, the object seen; the goal inside the workspace and clear of static obstacles; a feasible quasi-static
-configuration at the goal: reach, joint limits, tensions in [T_min, T_max]) and otherwise aborted with
-its ErrorCode. Then phase "planning": a `plan_path` goal to the global planner from the object's
-measured position; phase "executing": the global planner publishes `global_path`, the local planner
-runs it (IDWA) and the coordinator drives the arms. Feedback at feedback_rate_hz: phase, object
-position, the smallest Eq. 7 clearance so far (payload, cables and robot ends against the static and
-the tracked moving obstacles, measured state) and the latest tensions. The result: error code and
-message, executed length (measured object), duration, min clearance, min/max measured tension.
+The rules (goal acceptance, waiting for the supervisor, the start checks, completion with settling,
+faults, timeouts) are :class:`mcss_control.mission.MissionMonitor`'s; this node converts messages into
+its inputs and carries out what it answers: the `reset` after an earlier stop, the `plan_path` goal to
+the global planner (from the object's measured position; the planner publishes `global_path`, the local
+planner runs it with IDWA and the coordinator drives the arms), a `stop` before a cancel, fault or
+timeout is answered, the action's feedback (phase, object position, the smallest Eq. 7 clearance so far,
+the latest tensions) at feedback_rate_hz and its result (error code and message, executed length,
+duration, min clearance, min/max measured tension).
 
-Success: the local planner reached the goal and the measured object settles within goal_tolerance_m
-(inside it and slower than settle_speed_mps: the arms lag the reference, and a success declared while
-the object still crept in was, by the ground truth a moment later, 5.3 cm off in one graph test).
-A supervisor fault aborts with HARDWARE_FAULT (COLLISION when the fault is a collision); the local
-planner's timeout or stuck end aborts with TIMEOUT / NO_VALID_PATH. Cancel: `stop` on the supervisor
-(the reference brakes to rest, the arms hold), then CANCELED. A new goal after a stop resets the
-supervisor's hold itself; after a fault the user calls `reset`.
+Subscribes `system_status`, `object_state`, `tensions`, `obstacles`, `global_path`,
+`local_planner/decision` (mcss_msgs/LocalPlannerDecision: motion started / finished / path refused) and
+`robot_<k>/joint_states`; publishes `markers` (visualization_msgs/MarkerArray: obstacles, global path,
+object, cables) at 2 Hz. A new goal after a stop resets the supervisor's hold itself; after a fault the
+user calls `reset`.
 
-Publishes `markers` (visualization_msgs/MarkerArray: obstacles, global path, object, cables) at 2 Hz.
 Parameters (section mission): scenario, rig, goal_tolerance_m, settle_speed_mps, settle_timeout_s, timeout_factor,
 feedback_rate_hz, supervisor_wait_s, planner_seed (default 1: the same goal gives the same plan; -1 draws a seed).
 """
 from __future__ import annotations
 
-import json
-import math
-import threading
 import time
 
 import numpy as np
@@ -37,77 +29,54 @@ from rclpy.task import Future
 from rclpy.node import Node
 
 from mcss_msgs.action import MoveObject, PlanPath
-from mcss_msgs.msg import CableTensions, ObjectState, ObstacleArray, SystemStatus
+from mcss_msgs.msg import CableTensions, LocalPlannerDecision, ObjectState, ObstacleArray, SystemStatus
 from nav_msgs.msg import Path
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from mcss_control import conversions as cv
-from mcss_control.coordination import check_goal_fields, check_move_goal
-from mcss_core import collision as col
+from mcss_control.mission import MissionMonitor, MissionParams, Outcome
 from mcss_core import kinematics as kin
 from mcss_core.errors import ErrorCode, McssError
-from mcss_core.geometry import Cylinder, ObstacleSet, Sphere
+from mcss_core.geometry import Cylinder, Sphere
 from mcss_core.graph import robot_ns
-from mcss_planning.nodes.common import guarded, declare, load_world, run_node
+from mcss_control.node_params import MISSION_PARAMS
+from mcss_core.params import dataclass_values
+from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
 from mcss_planning.planners import GLOBAL_ALGORITHMS
 
-
-class _Run:
-    """What one execution records (guarded by the node's lock)."""
-
-    def __init__(self):
-        self.t0 = time.monotonic()
-        self.min_clearance = math.inf
-        self.t_min, self.t_max = math.inf, -math.inf
-        self.length = 0.0
-        self.last_p = None
+#: LocalPlannerDecision EVENT_* -> the monitor's event names
+_EVENTS = {LocalPlannerDecision.EVENT_STEP: "step", LocalPlannerDecision.EVENT_STARTED: "started",
+           LocalPlannerDecision.EVENT_FINISHED: "finished", LocalPlannerDecision.EVENT_PATH_REFUSED: "path_refused"}
 
 
 class Mission(Node):
     def __init__(self):
         super().__init__("mission")
-        self.scenario = load_world(self)
+        v = declare_specs(self, MISSION_PARAMS)
+        self.scenario = load_world(self, v)
         self.rig = self.scenario.rig
-        self.tol = declare(self, "goal_tolerance_m", 0.05, "success radius of the measured object", 1e-3, 1.0)
-        self.settle_speed = declare(self, "settle_speed_mps", 0.02,
-                                    "the object counts as settled below this measured speed", 1e-4, 10.0)
-        self.settle = declare(self, "settle_timeout_s", 10.0, "time for the object to settle at the goal", 0.0, 600.0)
-        self.timeout_factor = declare(self, "timeout_factor", 3.0, "abort after factor·planned duration + settle", 1.0, 100.0)
-        self.supervisor_wait_s = declare(self, "supervisor_wait_s", 30.0,
-                                         "how long a goal waits for a supervisor that is absent or STARTING",
-                                         0.0, 600.0)
-        rate = declare(self, "feedback_rate_hz", 5.0, "feedback rate", 0.1, 100.0)
-        self.seed = declare(self, "planner_seed", 1, "seed of the global planner for every goal (-1 = from the OS)",
-                            -1, 2 ** 31 - 1)
+        try:
+            params = MissionParams(**dataclass_values(MissionParams, v))
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        rate = v["feedback_rate_hz"]
+        self.seed = v["planner_seed"]
         self.period = 1.0 / rate
         self.n = self.rig.n_robots
+        self.monitor = MissionMonitor(self.scenario, params, tuple(GLOBAL_ALGORITHMS))
         self.static_shapes = list(self.scenario.static_obstacles)
-        self.static = ObstacleSet.from_shapes(self.static_shapes) if self.static_shapes else ObstacleSet.empty()
-        self.geometry = col.SystemGeometry.from_rig(self.rig)
-        self._lock = threading.Lock()
-        self.busy = False
-        self.status = None
-        self.object_p = None
-        self.object_valid = False
-        self.object_speed = math.inf
-        self.tensions = []
-        self.q = np.full((self.n, 3), np.nan)
-        self.dynamic = ObstacleSet.empty()
         self.dynamic_msgs = []
         self.path_pts = None
-        self.events = []
-        self.run = None
         group = ReentrantCallbackGroup()
         self.create_subscription(SystemStatus, "system_status", self._on_status, cv.qos("system_status"), callback_group=group)
         self.create_subscription(ObjectState, "object_state", self._on_object, cv.qos("object_state"), callback_group=group)
         self.create_subscription(CableTensions, "tensions", self._on_tensions, cv.qos("tensions"), callback_group=group)
         self.create_subscription(ObstacleArray, "obstacles", self._on_obstacles, cv.qos("obstacles"), callback_group=group)
         self.create_subscription(Path, "global_path", self._on_path, cv.qos("global_path"), callback_group=group)
-        self.create_subscription(String, "local_planner/evaluation", self._on_eval, cv.qos("local_planner/evaluation"),
-                                 callback_group=group)
+        self.create_subscription(LocalPlannerDecision, "local_planner/decision", self._on_decision,
+                                 cv.qos("local_planner/decision"), callback_group=group)
         for k in range(1, self.n + 1):
             ns = robot_ns(k)
             self.create_subscription(JointState, f"{ns}/joint_states", lambda m, i=k - 1: self._on_joints(i, m),
@@ -123,29 +92,18 @@ class Mission(Node):
         self.create_timer(0.5, self._markers, callback_group=group)
         self.get_logger().info("ready: action move_object")
 
-    # -- inputs --
+    # -- inputs: messages to the monitor --
     @guarded
     def _on_status(self, m: SystemStatus) -> None:
-        self.status = m
+        self.monitor.update_status(m.state_name, list(m.active_faults))
 
     @guarded
     def _on_object(self, m: ObjectState) -> None:
-        p = cv.xyz(m.position)
-        with self._lock:
-            self.object_valid = bool(m.valid) and bool(np.all(np.isfinite(p)))
-            if self.object_valid:
-                self.object_p = p
-                v = cv.xyz(m.velocity)
-                self.object_speed = float(np.linalg.norm(v)) if np.all(np.isfinite(v)) else math.inf
+        self.monitor.update_object(cv.xyz(m.position), cv.xyz(m.velocity), bool(m.valid))
 
     @guarded
     def _on_tensions(self, m: CableTensions) -> None:
-        with self._lock:
-            self.tensions = [float(t) for t in m.tensions_n]
-            if self.run is not None:
-                for t, ok in zip(m.tensions_n, m.valid):
-                    if ok and math.isfinite(t):
-                        self.run.t_min, self.run.t_max = min(self.run.t_min, t), max(self.run.t_max, t)
+        self.monitor.update_tensions(list(m.tensions_n), list(m.valid))
 
     @guarded
     def _on_obstacles(self, m: ObstacleArray) -> None:
@@ -154,14 +112,13 @@ class Mission(Node):
         except ValueError as exc:
             self.get_logger().error(f"obstacles rejected: {exc}", throttle_duration_sec=1.0)
             return
-        with self._lock:
-            self.dynamic_msgs = list(m.obstacles)
-            self.dynamic = moving
+        self.dynamic_msgs = list(m.obstacles)
+        self.monitor.update_obstacles(moving)
 
     @guarded
     def _on_joints(self, i: int, m: JointState) -> None:
         try:
-            self.q[i] = cv.joint_positions(m)
+            self.monitor.update_joints(i, cv.joint_positions(m))
         except ValueError:
             pass
 
@@ -171,32 +128,14 @@ class Mission(Node):
         self.path_pts = pts
 
     @guarded
-    def _on_eval(self, m: String) -> None:
-        try:
-            doc = json.loads(m.data)
-        except ValueError:
-            return
-        if doc.get("event") != "step":
-            with self._lock:
-                self.events.append(doc)
+    def _on_decision(self, m: LocalPlannerDecision) -> None:
+        event = _EVENTS.get(m.event)
+        if event is not None:
+            self.monitor.on_decision(event, m.reason)
 
     @guarded
     def _sample(self) -> None:
-        """Record the run's measured length and clearance (20 Hz)."""
-        with self._lock:
-            run, H, q, dyn = self.run, self.object_p, self.q.copy(), self.dynamic
-        if run is None or H is None:
-            return
-        if run.last_p is not None:
-            run.length += float(np.linalg.norm(H - run.last_p))
-        run.last_p = H.copy()
-        if np.all(np.isfinite(q)):
-            obs = ObstacleSet.concatenate([self.static, dyn]) if dyn.n_obstacles else self.static
-            if obs.n_obstacles:
-                P = kin.forward_kinematics_rig(self.rig, q)
-                A = H + self.rig.attachment_offsets_m
-                c = col.system_clearances(H[None], P[None], A[None], obs, self.geometry, "exact")
-                run.min_clearance = min(run.min_clearance, float(c.min_clearance_m[0]))
+        self.monitor.sample()
 
     # -- helpers --
     async def _sleep(self, seconds: float) -> None:
@@ -229,191 +168,117 @@ class Mission(Node):
             return False, f"service {what} timed out"
         return bool(res.success), str(res.message)
 
-    def _result(self, goal_handle, code: ErrorCode, msg: str, how: str = "abort") -> MoveObject.Result:
+    def _result(self, goal_handle, outcome: Outcome) -> MoveObject.Result:
         res = MoveObject.Result()
-        res.error_code, res.error_msg = int(code), msg
-        run = self.run
-        if run is not None:
-            res.executed_length_m = float(run.length)
-            res.duration_s = float(time.monotonic() - run.t0)
-            res.min_clearance_m = float(run.min_clearance) if math.isfinite(run.min_clearance) else float("inf")
-            res.min_tension_n = float(run.t_min) if math.isfinite(run.t_min) else float("nan")
-            res.max_tension_n = float(run.t_max) if math.isfinite(run.t_max) else float("nan")
-        text = f"move_object: {code.name}: {msg}"
-        if how == "succeed":  # (rclpy refuses two severities from one call site)
+        res.error_code, res.error_msg = int(outcome.code), outcome.message
+        for name, value in self.monitor.result_fields(time.monotonic()).items():
+            setattr(res, name, value)
+        text = f"move_object: {outcome.code.name}: {outcome.message}"
+        if outcome.how == "succeed":  # (rclpy refuses two severities from one call site)
             self.get_logger().info(text)
         else:
             self.get_logger().warning(text)
         if goal_handle.is_active:
-            getattr(goal_handle, {"abort": "abort", "succeed": "succeed", "canceled": "canceled"}[how])()
+            getattr(goal_handle, {"abort": "abort", "succeed": "succeed", "canceled": "canceled"}[outcome.how])()
         return res
 
     def _feedback(self, goal_handle, phase: str) -> None:
         fb = MoveObject.Feedback()
         fb.phase = phase
-        with self._lock:
-            if self.object_p is not None:
-                fb.position = cv.point(self.object_p)
-            fb.min_clearance_m = float(self.run.min_clearance) if self.run is not None and \
-                math.isfinite(self.run.min_clearance) else float("inf")
-            fb.tensions_n = list(self.tensions)
+        f = self.monitor.feedback_fields()
+        if f["position_m"] is not None:
+            fb.position = cv.point(f["position_m"])
+        fb.min_clearance_m = f["min_clearance_m"]
+        fb.tensions_n = f["tensions_n"]
         goal_handle.publish_feedback(fb)
-
-    def _fault_code(self) -> ErrorCode:
-        faults = list(self.status.active_faults) if self.status is not None else []
-        if any(f.startswith("collision") for f in faults):
-            return ErrorCode.COLLISION
-        if "coordination_infeasible" in faults:
-            return ErrorCode.TENSION_INFEASIBLE
-        return ErrorCode.HARDWARE_FAULT
 
     # -- the action --
     async def _execute(self, goal_handle):
-        with self._lock:
-            if self.busy:
-                return self._result(goal_handle, ErrorCode.BUSY, "another move_object goal is running")
-            self.busy = True
+        g = goal_handle.request
+        refused = self.monitor.begin(cv.xyz(g.goal), g.planner_id, g.speed_limit_mps)
+        if refused is not None and refused.code == ErrorCode.BUSY:
+            return self._result(goal_handle, refused)  # the running goal keeps the mission
         try:
+            if refused is not None:
+                return self._result(goal_handle, refused)
             return await self._run(goal_handle)
         except Exception as exc:  # never let an exception escape the callback
             self.get_logger().error(f"move_object internal error: {type(exc).__name__}: {exc}")
-            return self._result(goal_handle, ErrorCode.UNKNOWN, f"internal error: {type(exc).__name__}: {exc}")
+            return self._result(goal_handle, Outcome(ErrorCode.UNKNOWN, f"internal error: {type(exc).__name__}: {exc}"))
         finally:
-            with self._lock:
-                self.busy = False
-                self.run = None
+            self.monitor.end()
 
-    async def _await_supervisor(self, goal_handle):
-        """Wait (phase "waiting_for_supervisor") while no system_status has come or the supervisor is
-        STARTING (its freshness checks are not armed yet), at most supervisor_wait_s. None when the goal
-        may go on, else the result to return (cancel, or HARDWARE_FAULT naming what was missing)."""
-        deadline = time.monotonic() + self.supervisor_wait_s
+    async def _run(self, goal_handle):
         next_fb = 0.0
-        while self.status is None or self.status.state == SystemStatus.STATE_STARTING:
+        while True:  # the supervisor gate (waits while it is absent or STARTING)
+            gate = self.monitor.supervisor_gate(time.monotonic())
+            if gate is None:
+                break
+            if gate.how != "wait":
+                return self._result(goal_handle, gate)
             if goal_handle.is_cancel_requested:
-                return self._result(goal_handle, ErrorCode.CANCELED, "canceled while waiting for the supervisor",
-                                    "canceled")
-            if time.monotonic() > deadline:
-                what = "no system_status from the supervisor" if self.status is None else \
-                    "the supervisor is still starting (its startup grace has not ended)"
-                return self._result(goal_handle, ErrorCode.HARDWARE_FAULT,
-                                    f"{what} after {self.supervisor_wait_s:.0f} s (supervisor_wait_s)")
+                return self._result(goal_handle, Outcome(ErrorCode.CANCELED, "canceled while waiting for the "
+                                                         "supervisor", "canceled"))
             if time.monotonic() >= next_fb:
                 self._feedback(goal_handle, "waiting_for_supervisor")
                 next_fb = time.monotonic() + 1.0
             await self._sleep(0.1)
-        return None
-
-    def _check(self, g):
-        """(start, goal) of a goal that passes :func:`mcss_control.coordination.check_move_goal` with the
-        measured object as the start; McssError otherwise."""
-        goal = cv.xyz(g.goal)
-        with self._lock:
-            start, ok = (None if self.object_p is None else self.object_p.copy()), self.object_valid
-        if start is None or not ok:
-            raise McssError(ErrorCode.HARDWARE_FAULT, "no valid object_state from the object tracker")
-        check_move_goal(self.scenario, start, goal, g.planner_id, g.speed_limit_mps, tuple(GLOBAL_ALGORITHMS))
-        return start, goal
-
-    async def _run(self, goal_handle):
-        g = goal_handle.request
         try:
-            check_goal_fields(cv.xyz(g.goal), g.planner_id, g.speed_limit_mps, tuple(GLOBAL_ALGORITHMS))  # at once
-            waited = await self._await_supervisor(goal_handle)
-            if waited is not None:
-                return waited
-            if self.status.state == SystemStatus.STATE_FAULT:
-                raise McssError(ErrorCode.HARDWARE_FAULT, "the supervisor reports faults "
-                                f"({', '.join(self.status.active_faults)}); call reset first")
-            start, goal = self._check(g)  # the measured start, workspace, obstacles, configuration
+            start, goal = self.monitor.check_start()  # the measured start, workspace, obstacles, configuration
         except McssError as exc:
-            return self._result(goal_handle, exc.code, exc.message)
-        if self.status is not None and self.status.state == SystemStatus.STATE_HOLDING:
+            return self._result(goal_handle, Outcome(exc.code, exc.message))
+        if self.monitor.needs_reset:
             ok, msg = await self._trigger(self.reset_client, "reset")
             if not ok:
-                return self._result(goal_handle, ErrorCode.HARDWARE_FAULT, f"reset after the last stop failed: {msg}")
+                return self._result(goal_handle, Outcome(ErrorCode.HARDWARE_FAULT,
+                                                         f"reset after the last stop failed: {msg}"))
         # ---- planning
         self._feedback(goal_handle, "planning")
         if not self.plan_client.server_is_ready():
-            return self._result(goal_handle, ErrorCode.UNKNOWN, "global planner (action plan_path) not available")
+            return self._result(goal_handle, Outcome(ErrorCode.UNKNOWN, "global planner (action plan_path) not "
+                                                     "available"))
+        g = goal_handle.request
         pg = PlanPath.Goal()
         pg.start, pg.goal, pg.planner_id, pg.seed, pg.execute = cv.point(start), cv.point(goal), g.planner_id, self.seed, True
         handle = await self._wait(self.plan_client.send_goal_async(pg), 10.0)
         if handle is None or not handle.accepted:
-            return self._result(goal_handle, ErrorCode.UNKNOWN, "plan_path goal not accepted")
+            return self._result(goal_handle, Outcome(ErrorCode.UNKNOWN, "plan_path goal not accepted"))
         fut = handle.get_result_async()
         while not fut.done():
             if goal_handle.is_cancel_requested:
                 handle.cancel_goal_async()
                 await self._wait(fut, 10.0)
-                return self._result(goal_handle, ErrorCode.CANCELED, "canceled while planning", "canceled")
+                return self._result(goal_handle, Outcome(ErrorCode.CANCELED, "canceled while planning", "canceled"))
             await self._sleep(0.05)
         plan = fut.result().result
         if plan.error_code != int(ErrorCode.NONE):
-            return self._result(goal_handle, ErrorCode(plan.error_code), f"planning: {plan.error_msg}")
+            return self._result(goal_handle, Outcome(ErrorCode(plan.error_code), f"planning: {plan.error_msg}"))
         planned_duration = cv.stamp_s(plan.path.poses[-1].header.stamp) - cv.stamp_s(plan.path.header.stamp)
         # ---- executing
-        with self._lock:
-            self.events.clear()
-            self.run = _Run()
-        deadline = time.monotonic() + self.timeout_factor * planned_duration + self.settle + 5.0
-        finished = None
-        reached_at = None
+        self.monitor.start_execution(planned_duration, time.monotonic())
         while True:
             await self._sleep(self.period)
-            self._feedback(goal_handle, "executing" if finished is None else "settling")
-            with self._lock:
-                events, self.events = list(self.events), []
-                p = None if self.object_p is None else self.object_p.copy()
-            for ev in events:
-                if ev.get("event") == "path_refused":
-                    return self._result(goal_handle, ErrorCode.UNKNOWN, f"local planner refused the path: "
-                                        f"{ev.get('reason')}")
-                if ev.get("event") == "finished":
-                    finished = ev
-            if goal_handle.is_cancel_requested:
-                return await self._stop_and_wait(goal_handle, ErrorCode.CANCELED, "canceled: holding", "canceled")
-            if self.status is not None and self.status.state == SystemStatus.STATE_FAULT:
-                return await self._stop_and_wait(goal_handle, self._fault_code(),
-                                           f"supervisor fault: {', '.join(self.status.active_faults)}", "abort")
-            if finished is not None:
-                reason = finished.get("reason")
-                if reason == "timeout":
-                    return self._result(goal_handle, ErrorCode.TIMEOUT, "local planner: time limit exceeded")
-                if reason == "stuck":
-                    return self._result(goal_handle, ErrorCode.NO_VALID_PATH, "local planner: no progress (stuck)")
-                if reason == "held":
-                    return self._result(goal_handle, ErrorCode.HARDWARE_FAULT, "the motion was held")
-                if reached_at is None:
-                    reached_at = time.monotonic()
-                with self._lock:
-                    speed = self.object_speed
-                if p is not None and float(np.linalg.norm(p - goal)) <= self.tol and speed <= self.settle_speed:
-                    return self._result(goal_handle, ErrorCode.NONE,
-                                        f"reached: object {np.round(p, 3).tolist()} within {self.tol} m of the goal, "
-                                        f"settled ({speed:.3f} m/s)", "succeed")
-                if time.monotonic() - reached_at > self.settle:
-                    d = float("nan") if p is None else float(np.linalg.norm(p - goal))
-                    return self._result(goal_handle, ErrorCode.TIMEOUT, f"the object did not settle within "
-                                        f"{self.tol} m of the goal ({d:.3f} m after {self.settle} s)")
-            if time.monotonic() > deadline:
-                return await self._stop_and_wait(goal_handle, ErrorCode.TIMEOUT, "mission time limit exceeded", "abort")
+            self._feedback(goal_handle, self.monitor.phase)
+            outcome = self.monitor.poll(time.monotonic(), goal_handle.is_cancel_requested)
+            if outcome is None:
+                continue
+            if outcome.stop_first:
+                return await self._stop_and_wait(goal_handle, outcome)
+            return self._result(goal_handle, outcome)
 
-    async def _stop_and_wait(self, goal_handle, code: ErrorCode, msg: str, how: str):
+    async def _stop_and_wait(self, goal_handle, outcome: Outcome):
+        finished_before = self.monitor.finished_events()
         ok, why = await self._trigger(self.stop_client, "stop")
-        if not ok:
-            msg += f" (stop failed: {why})"
+        msg = outcome.message if ok else f"{outcome.message} (stop failed: {why})"
         deadline = time.monotonic() + 15.0
         while time.monotonic() < deadline:  # until the local planner reports the reference at rest
             self._feedback(goal_handle, "holding")
-            with self._lock:
-                events, self.events = list(self.events), []
-            if any(ev.get("event") == "finished" for ev in events):
+            if self.monitor.held_confirmed(finished_before):
                 break
             await self._sleep(self.period)
         else:
             msg += " (the local planner did not confirm the hold)"
-        return self._result(goal_handle, code, msg, how)
+        return self._result(goal_handle, Outcome(outcome.code, msg, outcome.how))
 
     # -- RViz --
     @guarded
@@ -448,9 +313,9 @@ class Mission(Node):
 
         for i, s in enumerate(self.static_shapes):
             arr.markers.append(solid(i, "static_obstacles", s, (0.5, 0.5, 0.5, 0.8)))
-        with self._lock:
-            dyn = list(self.dynamic_msgs)
-            H, q, path = self.object_p, self.q.copy(), self.path_pts
+        dyn = list(self.dynamic_msgs)
+        mon = self.monitor
+        H, q, path = mon.feedback_fields()["position_m"], mon.q.copy(), self.path_pts
         for i, o in enumerate(dyn):
             try:
                 arr.markers.append(solid(i, "moving_obstacles", cv.msg_to_shape(o), (0.9, 0.5, 0.1, 0.9)))

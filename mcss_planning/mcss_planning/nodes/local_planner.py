@@ -4,8 +4,10 @@ Each new `global_path` (nav_msgs/Path, transient local; a path whose stamp is ne
 run) starts a motion from the path's start. A timer at the control rate 1/dt_s steps
 :class:`mcss_planning.executor.PathFollower` once and publishes `object_setpoint`
 (mcss_msgs/ObjectSetpoint: reference position, velocity, acceleration = Δv/Δt, time since the start,
-mode TRACK / AVOID / REJOIN / HOLD) and `local_planner/evaluation` (std_msgs/String, JSON: mode, IDWA
-decision and critic scores, tracked obstacles, the stamp of the obstacle message used, step time).
+mode TRACK / AVOID / REJOIN / HOLD) and `local_planner/decision` (mcss_msgs/LocalPlannerDecision: one per
+step with the IDWA decision, the chosen candidate's critic scores, the tracked obstacles, the stamp of the
+obstacle message used and the step time; one per event: motion started, finished with its reason, path
+refused with why).
 
 Perception: the latest `obstacles` message (mcss_msgs/ObstacleArray from the obstacle tracker), limited
 to the obstacles whose surface is within R_sense of the reference (spec §3.4, §6.1), predicted at
@@ -24,7 +26,6 @@ run came 2 cm inside the 5 cm safety margin of S1 without it and the supervisor 
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 
@@ -32,15 +33,16 @@ import numpy as np
 from rclpy.node import Node
 from rclpy.time import Time
 
-from mcss_msgs.msg import ObjectSetpoint, ObjectState, ObstacleArray, SystemStatus
+from mcss_msgs.msg import LocalPlannerDecision, ObjectSetpoint, ObjectState, ObstacleArray, SystemStatus
 from nav_msgs.msg import Path
-from std_msgs.msg import String
 
 from mcss_core.geometry import ObstacleSet, inflated, point_distances
 from mcss_planning import conversions as cv
 from mcss_planning.executor import PathFollower
 from mcss_planning.idwa import MODE_AVOID, MODE_REJOIN, MODE_TRACK, GlobalPath, IdwaParams, LocalWorld
-from mcss_planning.nodes.common import guarded, StartupError, declare, load_world, run_node
+from mcss_core.params import dataclass_values
+from mcss_planning.node_params import LOCAL_PLANNER_MODES, LOCAL_PLANNER_PARAMS
+from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
 from mcss_planning.tracking import PredictedObstacles
 
 _MODE_CODE = {MODE_TRACK: ObjectSetpoint.MODE_TRACK, MODE_AVOID: ObjectSetpoint.MODE_AVOID,
@@ -51,25 +53,15 @@ _HOLD_STATES = (SystemStatus.STATE_HOLDING, SystemStatus.STATE_FAULT)
 class LocalPlanner(Node):
     def __init__(self):
         super().__init__("local_planner")
-        self.scenario = load_world(self)
-        kw = dict(
-            dt_s=declare(self, "dt_s", 0.1, "control period Δt (spec §6.1); setpoint rate 1/dt_s", 0.005, 1.0),
-            cycle_s=declare(self, "cycle_s", 0.5, "IDWA cycle E (spec §6.5)", 0.01, 10.0),
-            v_max_mps=declare(self, "v_max_mps", 0.5, "IDWA speed limit (spec §6.1)", 1e-3, 10.0),
-            a_max_mps2=declare(self, "a_max_mps2", 0.5, "IDWA acceleration limit (spec §6.1)", 1e-3, 100.0),
-            v_nom_mps=declare(self, "v_nom_mps", 0.3, "TRACK speed (spec §4.3)", 1e-3, 10.0),
-            sensing_radius_m=declare(self, "sensing_radius_m", 2.0, "R_sense (spec §6.1)", 0.0, 100.0),
-            goal_tolerance_m=declare(self, "goal_tolerance_m", 0.05, "ε_goal (spec §6.5)", 1e-4, 1.0))
-        self.start_tolerance = declare(self, "start_tolerance_m", 0.1,
-                                       "refuse a path whose start is farther than this from the object", 1e-3, 10.0)
-        self.mode = declare(self, "mode", "idwa", "idwa | track_only")
-        self.moving_margin = declare(self, "moving_obstacle_margin_m", 0.03,
-                                     "tracked moving obstacles are grown by this for IDWA (the arms make the "
-                                     "payload lag the reference)", 0.0, 1.0)
-        if self.mode not in ("idwa", "track_only"):
-            raise StartupError(f"parameter mode: expected 'idwa' or 'track_only', got {self.mode!r}")
+        v = declare_specs(self, LOCAL_PLANNER_PARAMS)
+        self.scenario = load_world(self, v)
+        self.start_tolerance = v["start_tolerance_m"]
+        self.mode = v["mode"]
+        self.moving_margin = v["moving_obstacle_margin_m"]
+        if self.mode not in LOCAL_PLANNER_MODES:
+            raise StartupError(f"parameter mode: expected one of {', '.join(LOCAL_PLANNER_MODES)}, got {self.mode!r}")
         try:
-            self.params = IdwaParams(**kw)
+            self.params = IdwaParams(**dataclass_values(IdwaParams, v))
         except ValueError as exc:
             raise StartupError(f"IDWA parameters: {exc}") from None
         self.world = LocalWorld.from_scenario(self.scenario)
@@ -87,7 +79,8 @@ class LocalPlanner(Node):
         self._last_tick = None
         self._idle_ticks = 0
         self.sp_pub = self.create_publisher(ObjectSetpoint, "object_setpoint", cv.qos("object_setpoint"))
-        self.ev_pub = self.create_publisher(String, "local_planner/evaluation", cv.qos("local_planner/evaluation"))
+        self.ev_pub = self.create_publisher(LocalPlannerDecision, "local_planner/decision",
+                                            cv.qos("local_planner/decision"))
         self.create_subscription(Path, "global_path", self._on_path, cv.qos("global_path"))
         self.create_subscription(ObstacleArray, "obstacles", self._on_obstacles, cv.qos("obstacles"))
         self.create_subscription(ObjectState, "object_state", self._on_object, cv.qos("object_state"))
@@ -125,20 +118,20 @@ class LocalPlanner(Node):
         self.last_path_stamp = stamp
         pts, _times = cv.path_from_msg(msg)
         if self.status_state in _HOLD_STATES:
-            self._report({"event": "path_refused", "reason": "system is holding or in fault; reset first"})
+            self._refuse("system is holding or in fault; reset first")
             return
         if self.follower is not None:
-            self._report({"event": "path_refused", "reason": "a motion is running"})
+            self._refuse("a motion is running")
             return
         try:
             path = GlobalPath(pts)
         except ValueError as exc:
-            self._report({"event": "path_refused", "reason": f"global_path: {exc}"})
+            self._refuse(f"global_path: {exc}")
             return
         if self.object_position is not None and \
                 float(np.linalg.norm(path.start_m - self.object_position)) > self.start_tolerance:
-            self._report({"event": "path_refused", "reason": f"global_path: start {path.start_m.tolist()} is "
-                          f"farther than {self.start_tolerance} m from the object {self.object_position.tolist()}"})
+            self._refuse(f"global_path: start {path.start_m.tolist()} is farther than {self.start_tolerance} m "
+                         f"from the object {self.object_position.tolist()}")
             return
         self.follower = PathFollower(self.world, path, self.params, mode=self.mode)
         self.t0_s = self._now_s()
@@ -146,11 +139,22 @@ class LocalPlanner(Node):
         self.hold_ref = None
         self.final_setpoint = None
         self.get_logger().info(f"motion started: {path.length_m:.2f} m path, {len(pts)} points")
-        self._report({"event": "started", "path_length_m": path.length_m})
+        d = self._decision(LocalPlannerDecision.EVENT_STARTED)
+        d.position = cv.point(path.start_m)
+        d.path_length_m = float(path.length_m)
+        self.ev_pub.publish(d)
 
     # -- outputs --
-    def _report(self, doc: dict) -> None:
-        self.ev_pub.publish(String(data=json.dumps(doc, allow_nan=False, default=float)))
+    def _decision(self, event: int, reason: str = "") -> LocalPlannerDecision:
+        d = LocalPlannerDecision()
+        d.header.stamp = self.get_clock().now().to_msg()
+        d.header.frame_id = "world"
+        d.event, d.reason = event, reason
+        d.score = d.period_ms = float("nan")
+        return d
+
+    def _refuse(self, reason: str) -> None:
+        self.ev_pub.publish(self._decision(LocalPlannerDecision.EVENT_PATH_REFUSED, reason))
 
     def _setpoint(self, p, v, a, t_rel: float, mode: int) -> ObjectSetpoint:
         sp = ObjectSetpoint()
@@ -188,9 +192,10 @@ class LocalPlanner(Node):
         f = self.follower
         self.final_setpoint = self._setpoint(f.position_m, np.zeros(3), np.zeros(3), f.t_s, ObjectSetpoint.MODE_HOLD)
         self.sp_pub.publish(self.final_setpoint)
-        self._report({"event": "finished", "reason": reason, "time_s": f.t_s,
-                      "position_m": f.position_m.tolist(), "avoid_cycles": f.n_avoid_cycles,
-                      "escapes": f.n_escapes})
+        d = self._decision(LocalPlannerDecision.EVENT_FINISHED, reason)
+        d.t_s, d.position, d.mode = float(f.t_s), cv.point(f.position_m), ObjectSetpoint.MODE_HOLD
+        d.avoid_cycles, d.escapes = int(f.n_avoid_cycles), int(f.n_escapes)
+        self.ev_pub.publish(d)
         self.get_logger().info(f"motion finished: {reason} after {f.t_s:.1f} s")
         self.follower = None
         self.hold_ref = None
@@ -223,7 +228,6 @@ class LocalPlanner(Node):
             if float(np.linalg.norm(v_new)) == 0.0:
                 self._finish(self.finishing or "held")
             return
-        obstacles_stamp = None if self.last_obstacles is None else cv.stamp_s(self.last_obstacles.header.stamp)
         try:
             pred = self._predicted()
         except ValueError as exc:
@@ -236,15 +240,19 @@ class LocalPlanner(Node):
         acc = (f.velocity_mps - self._prev_v) / dt
         self._prev_v = f.velocity_mps.copy()
         self.sp_pub.publish(self._setpoint(f.position_m, f.velocity_mps, acc, f.t_s, _MODE_CODE[f.state]))
-        doc = {"event": "step", "t_s": f.t_s, "mode": rec.mode, "n_tracked": rec.n_tracked,
-               "collision_predicted": bool(rec.collision_predicted), "n_candidates": rec.n_candidates,
-               "n_admissible": rec.n_admissible, "feasible": bool(rec.feasible),
-               "score": None if math.isnan(rec.score) else rec.score, "target_source": rec.target_source,
-               "critics": {} if rec.decision is None else {
-                   c.name: float(c.weighted[rec.decision.selected_index]) for c in rec.decision.critics},
-               "obstacles_stamp_s": obstacles_stamp, "step_ms": 1e3 * (time.perf_counter() - wall0),
-               "period_ms": None if period is None else 1e3 * period}
-        self._report(doc)
+        d = self._decision(LocalPlannerDecision.EVENT_STEP)
+        d.t_s, d.position, d.mode = float(f.t_s), cv.point(f.position_m), _MODE_CODE[f.state]
+        d.n_tracked, d.collision_predicted = int(rec.n_tracked), bool(rec.collision_predicted)
+        d.n_candidates, d.n_admissible, d.feasible = int(rec.n_candidates), int(rec.n_admissible), bool(rec.feasible)
+        d.score, d.target_source = float(rec.score), str(rec.target_source)
+        if rec.decision is not None:
+            d.critic_names = [c.name for c in rec.decision.critics]
+            d.critic_scores = [float(c.weighted[rec.decision.selected_index]) for c in rec.decision.critics]
+        if self.last_obstacles is not None:
+            d.obstacles_stamp = self.last_obstacles.header.stamp
+        d.step_ms = 1e3 * (time.perf_counter() - wall0)
+        d.period_ms = float("nan") if period is None else 1e3 * period
+        self.ev_pub.publish(d)
         done = f.finished_reason()
         if done == "reached" and float(np.linalg.norm(f.velocity_mps)) > 1e-9:
             # within ε_goal but still moving (the §6.5 test fires up to ε_goal before the path end): brake to
