@@ -19,6 +19,7 @@
     a_max_mps2: 0.5
     see_dynamic: false            # the graph's global stage plans on the static obstacles; IDWA handles the moving ones
     cable_check: true             # keep the cables/ends of the least-variance formation clear of static obstacles too
+    parked_speed_mps: 0.05        # a tracked moving obstacle slower than this is planned around as a static one
 
 /**/local_planner:
   ros__parameters:
@@ -30,6 +31,8 @@
     sensing_radius_m: 2.0
     goal_tolerance_m: 0.05
     moving_obstacle_margin_m: 0.03 # moving obstacles grown by this for IDWA: the payload lags the reference
+    start_tolerance_m: 0.1        # refuse a path whose start is farther than this from the measured object
+    mode: idwa                    # idwa | track_only (follow the global path, ignore moving obstacles)
 
 /**/coordinator:
   ros__parameters:
@@ -52,6 +55,13 @@
     check_clearance: true
     clearance_tolerance_m: 0.02   # fault when the measured system is this far inside the 5 cm safety margin
                                   # (3 cm from contact); the arms lag the reference by up to ~0.1 m
+    stuck_window: 50              # identical tension readings that make a sensor stuck
+    noise_window: 25              # readings of the tension noise check
+    noise_limit_n: 2.0            # std of reading-to-reading changes that is noisy (judged with the joints at rest)
+    rest_joint_tolerance_rad: 0.002
+    max_link_loss: 0.1            # motion-card frames lost (over 2 s) that is a fault
+    max_link_delay_s: 0.25        # extra delay of motion-card frames that is a fault
+    link_debounce: 2              # consecutive LinkStatus reports above a limit
 
 /**/mission:
   ros__parameters:
@@ -67,6 +77,7 @@
   ros__parameters:
     max_joint_speed_radps: 0.5    # enforced on every command sent (the rig's joint limits too)
     heartbeat_period_s: 0.5
+    motion_card_key_file: ""      # file with the cards' HMAC key (hex); "" = the environment variable MCSS_MOTION_CARD_KEY
 
 /**/tension_sensor_driver:
   ros__parameters:

@@ -7,12 +7,14 @@ nodes; ``mcss bringup``, the launch file and the fake rig read the same specs. E
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
-__all__ = ["ParameterError", "ParamSpec", "PARAM_KINDS"]
+__all__ = ["ParameterError", "ParamSpec", "PARAM_KINDS", "WORLD_PARAMS", "field_spec", "specs_by_name",
+           "dataclass_values"]
 
 #: the parameter types a spec may have (ROS parameter types of the same names)
 PARAM_KINDS = ("string", "int", "float", "bool")
@@ -76,3 +78,53 @@ class ParamSpec:
             hi = "inf" if self.max_value is None else f"{self.max_value:g}"
             rng = f", range [{lo}, {hi}]"
         return f"  {self.name} ({self.kind}, default {self.default!r}{rng}): {self.description}"
+
+
+def _kind_of(value: Any) -> str:
+    if isinstance(value, bool):
+        return "bool"
+    if isinstance(value, numbers.Integral):
+        return "int"
+    if isinstance(value, numbers.Real):
+        return "float"
+    if isinstance(value, str):
+        return "string"
+    raise ValueError(f"no parameter kind for a default of type {type(value).__name__}")
+
+
+def field_spec(cls: type, name: str, description: str, min_value: Optional[float] = None,
+               max_value: Optional[float] = None, *, kind: Optional[str] = None) -> ParamSpec:
+    """The spec of a parameter that is a field of the pure settings dataclass ``cls``: its default is the
+    field's default, so the dataclass stays the one definition of the value (the node declares it, and
+    mcss.yaml is checked against it)."""
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    if name not in fields:
+        raise ValueError(f"{cls.__name__} has no field {name!r}")
+    default = fields[name].default
+    if default is dataclasses.MISSING:
+        raise ValueError(f"{cls.__name__}.{name} has no default")
+    return ParamSpec(name, kind or _kind_of(default), default, description, min_value, max_value)
+
+
+def specs_by_name(specs: Sequence[ParamSpec]) -> Dict[str, ParamSpec]:
+    """{name: spec}; a name declared twice is an error (one definition per parameter)."""
+    out: Dict[str, ParamSpec] = {}
+    for s in specs:
+        if s.name in out:
+            raise ValueError(f"parameter {s.name} is declared twice")
+        out[s.name] = s
+    return out
+
+
+def dataclass_values(cls: type, values: Mapping[str, Any]) -> Dict[str, Any]:
+    """The entries of ``values`` that are fields of ``cls`` (to build the settings dataclass from the
+    declared parameters)."""
+    names = {f.name for f in dataclasses.fields(cls)}
+    return {k: v for k, v in values.items() if k in names}
+
+
+#: the parameters every node of the graph declares: which scenario and rig it runs on
+WORLD_PARAMS: Tuple[ParamSpec, ...] = (
+    ParamSpec("scenario", "string", "scenario1", "shipped scenario name or a scenario file path"),
+    ParamSpec("rig", "string", "", "'' = the scenario's own rig; else a shipped rig name or a rig file path"),
+)

@@ -34,32 +34,23 @@ from mcss_control.online import CommandInterpolator, OnlineCoordinator, OnlinePa
 from mcss_core.errors import ErrorCode
 from mcss_core.geometry import ObstacleSet
 from mcss_core.graph import robot_ns
-from mcss_planning.nodes.common import guarded, StartupError, declare, load_world, run_node
+from mcss_control.node_params import COORDINATOR_PARAMS
+from mcss_core.params import dataclass_values
+from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
 
 
 class Coordinator(Node):
     def __init__(self):
         super().__init__("coordinator")
-        self.scenario = load_world(self)
+        v = declare_specs(self, COORDINATOR_PARAMS)
+        self.scenario = load_world(self, v)
         self.rig = self.scenario.rig
         try:
-            params = OnlineParams(
-                continuity_weight=declare(self, "continuity_weight", 0.1, "w_c between setpoints (spec §8.3)", 0.0, 100.0),
-                speed_margin=declare(self, "speed_margin", 1.5, "max joint speed = margin·|Δφ|/Δt", 1e-3, 100.0),
-                min_speed_radps=declare(self, "min_speed_radps", 0.5, "floor of the commanded joint speed", 0.0, 10.0),
-                placement_load=declare(self, "placement_load", "static",
-                                       "load of the end placement: static (m·g) or dynamic (m(a − g))"),
-                max_joint_step_rad=declare(self, "max_joint_step_rad", 0.35,
-                                           "refuse a setpoint that moves a joint more than this", 1e-4, 10.0),
-                joint_limit_margin_rad=declare(self, "joint_limit_margin_rad", 0.05,
-                                               "keep the placement this far inside the joint limits", 0.0, 1.0),
-                nominal_pull=declare(self, "nominal_pull", 0.0, "share of the way from the previous ends to the "
-                                     "nominal formation in each continuity target (tension level)", 0.0, 1.0))
-            self.core = OnlineCoordinator(self.rig, params)
+            self.core = OnlineCoordinator(self.rig, OnlineParams(**dataclass_values(OnlineParams, v)))
         except ValueError as exc:
             raise StartupError(str(exc)) from None
-        self.timeout = declare(self, "setpoint_timeout_s", 0.5, "setpoint watchdog while moving", 0.01, 60.0)
-        rate = declare(self, "command_rate_hz", 50.0, "joint commands interpolated between setpoints", 1.0, 1000.0)
+        self.timeout = v["setpoint_timeout_s"]
+        rate = v["command_rate_hz"]
         self.interp = CommandInterpolator()
         self.speeds = None
         self.n = self.rig.n_robots

@@ -26,7 +26,9 @@ from mcss_control import conversions as cv
 from mcss_control.supervision import STATES, Supervisor, SupervisorParams
 from mcss_core.geometry import ObstacleSet
 from mcss_core.graph import robot_ns
-from mcss_planning.nodes.common import guarded, StartupError, declare, load_world, run_node
+from mcss_control.node_params import SUPERVISOR_PARAMS
+from mcss_core.params import dataclass_values
+from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
 
 _LEVEL = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR,
           "STALE": DiagnosticStatus.STALE}
@@ -35,32 +37,14 @@ _LEVEL = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": Dia
 class SupervisorNode(Node):
     def __init__(self):
         super().__init__("supervisor")
-        self.scenario = load_world(self)
+        v = declare_specs(self, SUPERVISOR_PARAMS)
+        self.scenario = load_world(self, v)
         self.rig = self.scenario.rig
         try:
-            params = SupervisorParams(
-                stale_after_s=declare(self, "stale_after_s", 0.3, "a sensor stream older than this is stale", 1e-3, 60.0),
-                startup_grace_s=declare(self, "startup_grace_s", 10.0, "time for every sensor to appear", 0.0, 600.0),
-                tension_debounce=declare(self, "tension_debounce", 2, "consecutive out-of-limit readings", 1, 1000),
-                check_clearance=declare(self, "check_clearance", True, "check Eq. 7 clearances of the measured system"),
-                clearance_tolerance_m=declare(self, "clearance_tolerance_m", 0.0,
-                                              "fault when an Eq. 7 clearance is below minus this", 0.0, 1.0),
-                stuck_window=declare(self, "stuck_window", 50, "identical readings that make a sensor stuck", 2, 100000),
-                noise_window=declare(self, "noise_window", 25, "readings of the noise check", 3, 100000),
-                noise_limit_n=declare(self, "noise_limit_n", 2.0, "std of reading-to-reading changes that is noisy",
-                                      1e-6, 1e6),
-                rest_joint_tolerance_rad=declare(self, "rest_joint_tolerance_rad", 2e-3,
-                                                 "joints moving less than this count as at rest (noise check)",
-                                                 1e-6, 1.0),
-                max_link_loss=declare(self, "max_link_loss", 0.1, "fraction of lost motion-card frames that is a "
-                                      "fault", 1e-6, 1.0),
-                max_link_delay_s=declare(self, "max_link_delay_s", 0.25, "extra delay of motion-card frames that is "
-                                         "a fault", 1e-3, 60.0),
-                link_debounce=declare(self, "link_debounce", 2, "consecutive LinkStatus reports above a limit", 1,
-                                      1000))
+            params = SupervisorParams(**dataclass_values(SupervisorParams, v))
         except ValueError as exc:
             raise StartupError(str(exc)) from None
-        rate = declare(self, "rate_hz", 20.0, "check rate", 0.1, 1000.0)
+        rate = v["rate_hz"]
         static = ObstacleSet.from_shapes(self.scenario.static_obstacles) if self.scenario.static_obstacles \
             else ObstacleSet.empty()
         self.core = Supervisor(self.rig, static, params, start_s=self._now_s(),

@@ -13,7 +13,7 @@ from rclpy.node import Node
 
 from mcss_core.config import ConfigError, load_rig, load_scenario
 
-__all__ = ["StartupError", "declare", "load_world", "run_node"]
+__all__ = ["StartupError", "declare", "declare_specs", "load_world", "run_node"]
 
 
 class StartupError(Exception):
@@ -46,12 +46,31 @@ def declare(node: Node, name: str, default, description: str, lo: Optional[float
     return value
 
 
-def load_world(node: Node):
-    """The scenario of the `scenario` parameter, with the rig of `rig` if set (else the scenario's)."""
+def declare_specs(node: Node, specs) -> dict:
+    """Declare every parameter of ``specs`` (a sequence of :class:`mcss_core.params.ParamSpec`, the one
+    definition of each) with its description and range; return {name: checked value}."""
+    from mcss_core.params import ParameterError, specs_by_name
+
+    out = {}
+    for name, spec in specs_by_name(specs).items():
+        value = declare(node, name, spec.default, spec.description, spec.min_value, spec.max_value)
+        try:
+            out[name] = spec.check(value)
+        except ParameterError as exc:
+            raise StartupError(str(exc)) from None
+    return out
+
+
+def load_world(node: Node, values: Optional[dict] = None):
+    """The scenario of the `scenario` parameter, with the rig of `rig` if set (else the scenario's).
+    ``values``: the node's declared parameters (:func:`declare_specs`); without them both are declared here."""
     import dataclasses
 
-    name = declare(node, "scenario", "scenario1", "shipped scenario name or path to a scenario file")
-    rig_name = declare(node, "rig", "", "shipped rig name or path; empty = the scenario's rig")
+    if values is None:
+        from mcss_core.params import WORLD_PARAMS
+
+        values = declare_specs(node, WORLD_PARAMS)
+    name, rig_name = values["scenario"], values["rig"]
     try:
         scenario = load_scenario(name)
         if rig_name:

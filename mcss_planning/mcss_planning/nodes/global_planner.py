@@ -32,29 +32,23 @@ from nav_msgs.msg import Path
 from mcss_core.errors import ErrorCode, McssError
 from mcss_core.stability import stability_map_for_rig
 from mcss_planning import conversions as cv
-from mcss_planning.nodes.common import guarded, declare, load_world, run_node
+from mcss_planning.node_params import GLOBAL_PLANNER_PARAMS
+from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
 from mcss_planning.planners import GLOBAL_ALGORITHMS, PlanRequest, plan_global
 
 
 class GlobalPlanner(Node):
     def __init__(self):
         super().__init__("global_planner")
-        self.scenario = load_world(self)
-        self.default_planner = declare(self, "planner_id", "sdbo", f"default planner: {', '.join(GLOBAL_ALGORITHMS)}")
+        v = declare_specs(self, GLOBAL_PLANNER_PARAMS)
+        self.scenario = load_world(self, v)
+        self.default_planner = v["planner_id"]
         if self.default_planner not in GLOBAL_ALGORITHMS:
-            from mcss_planning.nodes.common import StartupError
             raise StartupError(f"parameter planner_id: {self.default_planner!r} is not one of "
                                f"{', '.join(GLOBAL_ALGORITHMS)}")
-        self.iterations = declare(self, "iterations", 100, "optimiser iterations when a goal says 0", 1, 100000)
-        self.population = declare(self, "population", 30, "population when a goal says 0", 2, 100000)
-        self.n_waypoints = declare(self, "n_waypoints", 4, "path waypoints (spec §4.1)", 1, 50)
-        self.v_nom = declare(self, "v_nom_mps", 0.3, "nominal object speed of the time law (spec §4.3)", 1e-3, 10.0)
-        self.a_max = declare(self, "a_max_mps2", 0.5, "acceleration of the time law (spec §4.3)", 1e-3, 100.0)
-        self.see_dynamic = declare(self, "see_dynamic", False, "plan against the scenario's moving obstacles too")
-        self.parked_speed = declare(self, "parked_speed_mps", 0.05, "a tracked moving obstacle slower than this is "
-                                    "planned around as a static one (0 = never)", 0.0, 10.0)
-        self.cable_check = declare(self, "cable_check", True, "also keep the cables and robot ends (least-variance "
-                                   "anchors of the stability map) clear of the static obstacles")
+        self.iterations, self.population, self.n_waypoints = v["iterations"], v["population"], v["n_waypoints"]
+        self.v_nom, self.a_max = v["v_nom_mps"], v["a_max_mps2"]
+        self.see_dynamic, self.parked_speed, self.cable_check = v["see_dynamic"], v["parked_speed_mps"], v["cable_check"]
         self.get_logger().info(f"scenario {self.scenario.name} on rig {self.scenario.rig.name}: loading the "
                                f"stability map (built once, then cached)")
         self.smap = stability_map_for_rig(self.scenario.rig, workspace=self.scenario.workspace)
