@@ -16,7 +16,8 @@ import argparse
 
 import numpy as np
 
-from mcss_control.online import CommandInterpolator, OnlineCoordinator, OnlineParams
+from mcss_control.coordination.interpolation import CommandInterpolator
+from mcss_control.coordination.online import OnlineCoordinator, OnlineParams
 from mcss_core.config import load_scenario
 from mcss_drivers.fake_devices import FakeRig, FakeRigOptions
 from mcss_drivers.protocol import JointCommand

@@ -13,6 +13,9 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as hs
 
 from mcss_control import coordination as co
+from mcss_control.coordination.fast_statics import stability3, tensions3
+from mcss_control.coordination.joint_limits import joint_violation
+from mcss_control.coordination.problem import RobotEndProblem, obstacles_at
 from mcss_core import collision as col
 from mcss_core import kinematics as kin
 from mcss_core import stability as sb
@@ -284,9 +287,9 @@ def test_reported_fitness_matches_reference_implementation(paper_run, scen1):
 
 
 def _problem_for(scenario, result, params=co.CoordinationParams(), stability=True):
-    obstacles = co._obstacles_at(scenario, result.t_s)
-    return co._RobotEndProblem(scenario.rig, obstacles, result.t_s, result.object_positions_m,
-                               result.object_accelerations_mps2, result.nominal_ends_m, params, stability)
+    obstacles = obstacles_at(scenario, result.t_s)
+    return RobotEndProblem(scenario.rig, obstacles, result.t_s, result.object_positions_m,
+                           result.object_accelerations_mps2, result.nominal_ends_m, params, stability)
 
 
 def test_batched_cost_matches_reference_on_random_candidates(repair_case, repair_run):
@@ -371,10 +374,10 @@ def test_fast_tensions_and_stability_match_reference(data):
     f = st.load_vector(10.0, acc, 9.81)
     tr = st.tensions(P, A, 10.0, (5.0, 100.0), acc, 9.81)
     assume(abs(np.linalg.det(u)) > 1e-6)
-    T, cof, det = co._tensions3(u[:, 0], u[:, 1], u[:, 2], f[0], f[1], f[2])
+    T, cof, det = tensions3(u[:, 0], u[:, 1], u[:, 2], f[0], f[1], f[2])
     np.testing.assert_allclose(T, tr.tensions_n, rtol=1e-9, atol=1e-9)
     ref = sb.stability_factor(H, P, tr.tensions_n, (5.0, 100.0), A).sc
-    fast = co._stability3(H[0], H[1], P[:, 0], P[:, 1], cof, det, T, (5.0, 100.0))
+    fast = stability3(H[0], H[1], P[:, 0], P[:, 1], cof, det, T, (5.0, 100.0))
     assert float(fast) == pytest.approx(float(ref), abs=1e-9)
 
 
@@ -386,8 +389,8 @@ def test_fast_stability_is_nonzero_somewhere():
     A = np.array([0.0, 0.0, 2.0])
     P = A + 5 * u
     f = st.load_vector(10.0)
-    T, cof, det = co._tensions3(u[:, 0], u[:, 1], u[:, 2], f[0], f[1], f[2])
-    fast = co._stability3(A[0], A[1], P[:, 0], P[:, 1], cof, det, T, (5.0, 100.0))
+    T, cof, det = tensions3(u[:, 0], u[:, 1], u[:, 2], f[0], f[1], f[2])
+    fast = stability3(A[0], A[1], P[:, 0], P[:, 1], cof, det, T, (5.0, 100.0))
     ref = sb.stability_factor(A, P, T, (5.0, 100.0), A).sc
     assert float(fast) == pytest.approx(float(ref), abs=1e-12) and float(fast) > 0.5
 
@@ -404,7 +407,7 @@ def test_joint_violation_zero_iff_kinematics_finds_a_valid_branch(data):
     p = rig.shoulders_m[k] + rho * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     P = (rig.shoulders_m + np.array([0.0, 0.0, 3.0]))[None].copy()  # other robots: any in-shell point
     P[0, k] = p
-    v = co._joint_violation(P[..., 0], P[..., 1], P[..., 2], rig.bases_m, rig.links_m, rig.joint_limits_rad)
+    v = joint_violation(P[..., 0], P[..., 1], P[..., 2], rig.bases_m, rig.links_m, rig.joint_limits_rad)
     ik = kin.inverse_kinematics(P, rig.bases_m, rig.links_m, rig.joint_limits_rad)
     raw = kin.inverse_kinematics(P, rig.bases_m, rig.links_m)
     lim = rig.joint_limits_rad[k]
@@ -433,7 +436,7 @@ def test_joint_violation_with_arbitrary_limits(data):
     lim = np.array(lim)[None]
     P = kin.forward_kinematics(np.array(q)[None, None], base, links)
     assume(1.001 < np.linalg.norm(P[0, 0] - [0.0, 0.0, 4.0]) < 4.999)  # inside the reach shell
-    v = co._joint_violation(P[..., 0], P[..., 1], P[..., 2], base, links, lim)[0, 0]
+    v = joint_violation(P[..., 0], P[..., 1], P[..., 2], base, links, lim)[0, 0]
     raw = kin.inverse_kinematics(P, base, links)
     want = min(sum(_excess(raw.joints_rad[0, 0, b, j], *lim[0, j]) for j in range(3)) for b in range(4))
     assume(want == 0.0 or want > 1e-7)

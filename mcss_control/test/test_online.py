@@ -9,7 +9,7 @@ from mcss_core import statics
 from mcss_core.config import load_scenario
 from mcss_core.errors import ErrorCode
 from mcss_control.coordination import solve_configuration
-from mcss_control.online import OnlineCoordinator, OnlineParams
+from mcss_control.coordination.online import OnlineCoordinator, OnlineParams
 from mcss_drivers.fake_devices import initial_joints_for
 
 SC = load_scenario("scenario1")

@@ -30,7 +30,8 @@ from sensor_msgs.msg import JointState
 
 from mcss_control import conversions as cv
 from mcss_control.coordination import solve_configuration
-from mcss_control.online import CommandInterpolator, OnlineCoordinator, OnlineParams
+from mcss_control.coordination.interpolation import CommandInterpolator
+from mcss_control.coordination.online import OnlineCoordinator, OnlineParams
 from mcss_core.errors import ErrorCode
 from mcss_core.geometry import ObstacleSet
 from mcss_core.graph import robot_ns

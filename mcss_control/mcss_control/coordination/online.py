@@ -1,6 +1,7 @@
 """Online force–position coordination: one object setpoint → robot ends, joint targets, expected tensions.
 
-The ``coordinator`` node's core (architecture §3). Offline, :func:`mcss_control.coordination.coordinate`
+The ``coordinator`` node's core (architecture §3); it sends the joint targets between setpoints through
+:class:`.interpolation.CommandInterpolator`. Offline, :func:`mcss_control.coordination.coordinate`
 optimises the robot-end trajectories of a whole executed payload trajectory (spec §8.4). Online the
 payload reference comes one setpoint at a time from IDWA, which can deviate from the global path at any
 moment, so the ends are solved per setpoint:
@@ -25,15 +26,9 @@ moment, so the ends are solved per setpoint:
   multi-start then lands on a distant formation. This includes the base joint's ±π: IK wraps φ1, and
   a formation crossing ±π would ask the arm for a full turn in one setpoint (seen on the graph: a
   6.275 rad step of robot 1's base joint, refused as discontinuous).
-* A solution whose joints move more than ``max_joint_step_rad`` (default 0.35 rad) in one
-  setpoint of 0.1 s (scaled with the setpoints' Δt when it is longer) is solved again with the
-  continuity weight 100× heavier, and refused ('discontinuous', UNREACHABLE) if that still jumps: the
-  arms would have to jump, and the payload would swing. The guard is for branch flips and wrap-arounds
-  (1 to 6.3 rad); the least-variance placement itself moves single joints by up to a quarter radian
-  in one setpoint where the formation turns (refused steps seen on the graph with tighter guards:
-  0.117, 0.147, 0.191 and 0.248 rad, each ending a goal that was otherwise fine). Such a step is
-  executed over the setpoint's Δt at the drivers' capped speed, so the arm lags it; that the
-  placement is this uneven along a path is a known weakness, not fixed.
+* The joint-step guard (:mod:`.step_guard`): a solution whose joints move more than
+  ``max_joint_step_rad`` (default 0.35 rad) in one setpoint of 0.1 s is solved again with the
+  continuity weight 100× heavier, and refused ('discontinuous', UNREACHABLE) if that still jumps.
 * Tension level (known weakness, not fixed): Var(T)/T̄² is blind to the level, so with continuity
   alone the formation keeps whatever spread it has and drifts: along the paper's path from (0, 2, 1)
   to (0, −2, 3) the mean tension creeps from 37 N to 68 N (the from-scratch placement at the goal
@@ -58,7 +53,6 @@ ErrorCode and the reason. Pure: numpy and the MCSS core only.
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
 from typing import Optional, Tuple
@@ -67,10 +61,13 @@ import numpy as np
 
 from mcss_core import kinematics as kin
 from mcss_core import statics as st
+from mcss_core import validation as val
 from mcss_core.config import RigConfig
 from mcss_core.errors import ErrorCode
 
-__all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator", "CommandInterpolator"]
+from . import step_guard as guard
+
+__all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator", "NOMINAL_REFRESH_M"]
 
 
 @dataclass(frozen=True)
@@ -86,16 +83,11 @@ class OnlineParams:
     nominal_pull: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.placement_load not in ("static", "dynamic"):
-            raise ValueError(f"placement_load: expected 'static' or 'dynamic', got {self.placement_load!r}")
-        for name, lo_ok in (("continuity_weight", 0.0), ("speed_margin", None), ("min_speed_radps", 0.0),
-                            ("joint_limit_margin_rad", 0.0), ("max_joint_step_rad", None), ("nominal_pull", 0.0)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-                raise ValueError(f"{name}: expected a finite number, got {v!r}")
-            if (lo_ok is None and v <= 0.0) or (lo_ok is not None and v < lo_ok):
-                raise ValueError(f"{name}: must be {'> 0' if lo_ok is None else '>= 0'}, got {v!r}")
-            object.__setattr__(self, name, float(v))
+        val.one_of(self.placement_load, "placement_load", ("static", "dynamic"))
+        for name, check in (("continuity_weight", val.non_negative), ("speed_margin", val.positive),
+                            ("min_speed_radps", val.non_negative), ("joint_limit_margin_rad", val.non_negative),
+                            ("max_joint_step_rad", val.positive), ("nominal_pull", val.non_negative)):
+            object.__setattr__(self, name, check(getattr(self, name), name))
 
 
 @dataclass(frozen=True, eq=False)
@@ -111,16 +103,6 @@ class SetpointSolution:
     error_code: ErrorCode
     reason: str
     solve_time_s: float
-
-
-def _vec(value, name: str) -> np.ndarray:
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected 3 numbers, got {value!r}") from None
-    if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise ValueError(f"{name}: expected 3 finite numbers, got {np.asarray(value).tolist()}")
-    return a
 
 
 class OnlineCoordinator:
@@ -157,11 +139,8 @@ class OnlineCoordinator:
 
     def seed_from_joints(self, joints_rad) -> None:
         """Take the arms' measured joints (n,3) as the previous solution."""
-        q = np.asarray(joints_rad, dtype=float)
-        n = self.rig.n_robots
-        if q.shape != (n, 3) or not np.all(np.isfinite(q)):
-            raise ValueError(f"joints_rad: expected {n}x3 finite angles, got shape {q.shape}")
-        self.joints_rad = q.copy()
+        q = val.array(joints_rad, "joints_rad", (self.rig.n_robots, 3))
+        self.joints_rad = q
         self.ends_m = kin.forward_kinematics_rig(self.rig, q)
 
     def _infeasible(self, code: ErrorCode, reason: str, ends, joints, tens, t0: float) -> SetpointSolution:
@@ -176,31 +155,26 @@ class OnlineCoordinator:
         n = self.rig.n_robots
         nan3 = np.full((n, 3), np.nan)
         try:
-            H = _vec(position_m, "position_m")
-            acc = _vec(acceleration_mps2, "acceleration_mps2")
-            if isinstance(dt_s, bool) or not isinstance(dt_s, (int, float)) or not math.isfinite(dt_s) or dt_s <= 0:
-                raise ValueError(f"dt_s: expected a positive number, got {dt_s!r}")
+            H = val.vector3(position_m, "position_m")
+            acc = val.vector3(acceleration_mps2, "acceleration_mps2")
+            val.positive(dt_s, "dt_s")
         except ValueError as exc:
             return self._infeasible(ErrorCode.INVALID_GOAL, str(exc), nan3, nan3, np.full(n, np.nan), t0)
         if not self.seeded:
             return self._infeasible(ErrorCode.UNKNOWN, "not seeded: no measured joints yet", nan3, nan3,
                                     np.full(n, np.nan), t0)
         w_c = self.params.continuity_weight
-        max_step = self.params.max_joint_step_rad * max(1.0, float(dt_s) / 0.1)  # per 0.1 s of reference
+        max_step = guard.step_limit_rad(self.params.max_joint_step_rad, dt_s)
         first = self._place(H, acc, w_c, t0)
         if isinstance(first, SetpointSolution):
             return first
         P, q, T, dq = first
-        if float(dq.max()) > max_step:
+        if guard.jumps(dq, max_step):
             # the warm start slid to another formation of the flat least-variance family: once more with
             # continuity 100x heavier before refusing (the tensions are checked the same way)
-            again = self._place(H, acc, max(100.0 * w_c, 1.0), t0)
-            if isinstance(again, SetpointSolution) or float(again[3].max()) > max_step:
-                k, j = np.unravel_index(int(np.argmax(dq)), dq.shape)
-                return self._infeasible(ErrorCode.UNREACHABLE, f"discontinuous: the placement at "
-                                        f"{np.round(H, 3).tolist()} moves joint {j + 1} of robot {k + 1} by "
-                                        f"{dq[k, j]:.3f} rad in one setpoint (limit {max_step:.3f} rad)",
-                                        P, q, T, t0)
+            again = self._place(H, acc, guard.retry_continuity_weight(w_c), t0)
+            if isinstance(again, SetpointSolution) or guard.jumps(again[3], max_step):
+                return self._infeasible(ErrorCode.UNREACHABLE, guard.refusal_reason(H, dq, max_step), P, q, T, t0)
             P, q, T, dq = again
         speeds = np.maximum(self.params.speed_margin * dq / float(dt_s), self.params.min_speed_radps)
         self.ends_m, self.joints_rad = P, q
@@ -255,43 +229,3 @@ class OnlineCoordinator:
 #: the nominal formation (for ``nominal_pull``) is solved again once the object moved this far (m); in
 #: between it is translated with the object (a fresh solve every setpoint cost 18 ms more a setpoint)
 NOMINAL_REFRESH_M = 0.15
-
-
-class CommandInterpolator:
-    """Joint targets between two coordinated setpoints, at the command rate [DESIGN CHOICE].
-
-    The motion cards are position servos; a target that jumps once per control period Δt (IDWA's
-    0.1 s) makes the joints accelerate and brake every period, and the quasi-static payload follows:
-    on paper_sim the emulated tensions then swing from below 0 N to 90 N on a plain 0.3 m/s motion.
-    Sending the straight-line interpolation from the previous target to the new one over Δt at a
-    higher rate (default 50 Hz) keeps the same path and the same one-period lag and brings the swing
-    down to 28–47 N (closed-loop simulation of FakeRig + this coordinator, no ROS).
-    """
-
-    def __init__(self):
-        self._from: Optional[np.ndarray] = None
-        self._to: Optional[np.ndarray] = None
-        self._t0 = 0.0
-        self._duration = 0.0
-
-    @property
-    def active(self) -> bool:
-        return self._to is not None
-
-    def start(self, q_from, q_to, t_s: float, duration_s: float) -> None:
-        a, b = np.asarray(q_from, dtype=float), np.asarray(q_to, dtype=float)
-        if a.shape != b.shape or not (np.all(np.isfinite(a)) and np.all(np.isfinite(b))):
-            raise ValueError("q_from/q_to: expected finite joint arrays of one shape")
-        if not math.isfinite(duration_s) or duration_s <= 0:
-            raise ValueError(f"duration_s: expected a positive number, got {duration_s!r}")
-        self._from, self._to, self._t0, self._duration = a.copy(), b.copy(), float(t_s), float(duration_s)
-
-    def stop(self) -> None:
-        self._from = self._to = None
-
-    def target(self, t_s: float) -> Optional[np.ndarray]:
-        """The target at ``t_s`` (None when idle); the last one of a segment is exactly q_to."""
-        if self._to is None:
-            return None
-        alpha = min(1.0, max(0.0, (float(t_s) - self._t0) / self._duration))
-        return self._from + alpha * (self._to - self._from)
