@@ -61,6 +61,7 @@ import numpy as np
 
 from mcss_core import collision as col
 from mcss_core import kinematics as kin
+from mcss_core import validation as val
 from mcss_core.config import RigConfig
 from mcss_core.geometry import ObstacleSet
 
@@ -85,20 +86,13 @@ class SupervisorParams:
     link_debounce: int = 2
 
     def __post_init__(self) -> None:
-        for name in ("stale_after_s", "startup_grace_s", "clearance_tolerance_m"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
-                    or (name == "stale_after_s" and v == 0):
-                raise ValueError(f"{name}: expected a {'positive' if name == 'stale_after_s' else 'non-negative'} "
-                                 f"finite number, got {v!r}")
+        for name, check in (("stale_after_s", val.positive), ("startup_grace_s", val.non_negative),
+                            ("clearance_tolerance_m", val.non_negative), ("noise_limit_n", val.positive),
+                            ("rest_joint_tolerance_rad", val.positive), ("max_link_loss", val.positive),
+                            ("max_link_delay_s", val.positive)):
+            object.__setattr__(self, name, check(getattr(self, name), name))
         for name, lo in (("tension_debounce", 1), ("stuck_window", 2), ("noise_window", 3), ("link_debounce", 1)):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-                raise ValueError(f"{name}: expected an integer >= {lo}, got {v!r}")
-        for name in ("noise_limit_n", "rest_joint_tolerance_rad", "max_link_loss", "max_link_delay_s"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
-                raise ValueError(f"{name}: expected a positive finite number, got {v!r}")
+            object.__setattr__(self, name, val.integer(getattr(self, name), name, ge=lo))
 
 
 @dataclass(frozen=True)
@@ -194,9 +188,7 @@ class Supervisor:
             self._tension_bad_count[k] = self._tension_bad_count[k] + 1 if out else 0
 
     def update_joints(self, k: int, t_s: float, joints_rad) -> None:
-        q = np.asarray(joints_rad, dtype=float).reshape(-1)
-        if q.shape != (3,) or not np.all(np.isfinite(q)):
-            raise ValueError(f"joint_states of robot_{k + 1}: expected 3 finite angles, got {q.tolist()}")
+        q = val.vector3(np.asarray(joints_rad, dtype=float).reshape(-1), f"joint_states of robot_{k + 1}")
         self._joints[k].last_s = float(t_s)
         self._q[k] = q
         self._joint_history[k].append((float(t_s), q.copy()))
