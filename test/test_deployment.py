@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from mcss_control.bringup import graph_processes
+from mcss_control.cli.bringup import graph_processes
 from mcss_core.graph import load_params, node_params
 
 REPO = Path(__file__).resolve().parents[1]

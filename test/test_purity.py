@@ -12,7 +12,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 PACKAGES = ["mcss_core", "mcss_planning", "mcss_control", "mcss_drivers"]
-ROS_SIDE = set()  # e.g. {"mcss_control.ros_cli"} once such a module exists
+ROS_SIDE = {"mcss_control.cli.ros_tools"}  # the rclpy clients of `mcss goal | echo | record`
 FORBIDDEN_ROOTS = {"rclpy", "builtin_interfaces", "ament_index_python", "launch", "launch_ros",
                    "rosidl_runtime_py", "rosidl_parser", "rosbag2_py", "mcap_ros2"}
 

@@ -2,7 +2,7 @@
 [udp_base_port:=P] [motion_card_key_file:=K] [namespace:=N] [params_file:=F]
 
 The MCSS graph (architecture §3) on a real ROS 2 Jazzy install: the same processes, namespaces and
-parameters as `mcss bringup` (mcss_control.bringup.graph_processes), from the same params file
+parameters as `mcss bringup` (mcss_control.cli.bringup.graph_processes), from the same params file
 (share/mcss_control/config/mcss.yaml). The defaults start the whole graph with the fake rig, as
 `mcss bringup --fake` does.
 
@@ -87,7 +87,7 @@ def parse_bool(name, text):
 
 def resolve(params_file, scenario="", rig="", udp_base_port="", out_dir=None, motion_card_key_file=""):
     """The params file with the overrides merged in (written to ``out_dir``) and the rig's robot count,
-    exactly as `mcss bringup` computes them (mcss_control.cli_graph.run_bringup)."""
+    exactly as `mcss bringup` computes them (mcss_control.cli.graph.run_bringup)."""
     from mcss_core.config import load_rig, load_scenario
     from mcss_core.graph import effective_params, load_params, node_params, write_params
 

@@ -1,7 +1,7 @@
 """`mcss bringup | goal | echo | record`: run the graph and talk to it (architecture §5).
 
-bringup is pure process management (:mod:`mcss_control.bringup`); goal, echo and record speak ROS and
-live in :mod:`mcss_control.nodes.cli_tools` (imported only when used).
+bringup is pure process management (:mod:`mcss_control.cli.bringup`); goal, echo and record speak ROS and
+live in :mod:`mcss_control.cli.ros_tools` (imported only when used).
 """
 from __future__ import annotations
 
@@ -56,7 +56,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--json", action="store_true", help="print the result as one JSON line")
     g.set_defaults(handler=lambda a: _ros_tool("goal", a))
 
-    e = sub.add_parser("echo", help="print a topic of the graph (tensions, system_status, object_state, ...)")
+    e = sub.add_parser("echo", help="print a topic of the graph (tensions, system_status, ...)")
     e.add_argument("topic", help="tensions | expected_tensions | object_state | object_setpoint | system_status "
                                  "| obstacles | robot_<k>/joint_states | robot_<k>/cable_tension | "
                                  "local_planner/evaluation")
@@ -65,7 +65,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0 = never)")
     e.set_defaults(handler=lambda a: _ros_tool("echo", a))
 
-    r = sub.add_parser("record", help="record every topic of the graph to an MCAP file (Foxglove, ros2 bag)")
+    r = sub.add_parser("record", help="record every topic of the graph to an MCAP file",
+                       description="Record every topic of the graph to an MCAP file (Foxglove, ros2 bag read it).")
     r.add_argument("file", type=Path)
     r.add_argument("--namespace", default="mcss")
     r.add_argument("--duration", type=float, default=0.0, help="stop after this many seconds (0 = until Ctrl-C)")
@@ -73,13 +74,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _ros_tool(name: str, args: argparse.Namespace) -> int:
-    from mcss_control.nodes import cli_tools
+    from mcss_control.cli import ros_tools
 
-    return getattr(cli_tools, name)(args)
+    return getattr(ros_tools, name)(args)
 
 
 def run_bringup(args: argparse.Namespace) -> int:
-    from mcss_control.bringup import Graph, ProcessSpec, find_params_file, graph_processes
+    from mcss_control.cli.bringup import Graph, ProcessSpec, find_params_file, graph_processes
     from mcss_core.config import load_rig, load_scenario
     from mcss_core.graph import effective_params, load_params, node_params, parse_override, write_params
 

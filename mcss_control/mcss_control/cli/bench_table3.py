@@ -17,7 +17,7 @@ from mcss_planning.bench.runner import fmt, machine_line, seeds_for
 from mcss_planning.fused import plan_sdbo_idwa
 from mcss_planning.planners import PlanRequest, plan_global
 
-from .coordination import coordinate, table3_metrics
+from mcss_control.coordination import coordinate, table3_metrics
 
 ALGS = ("pso", "dbo", "sdbo", "sdbo-idwa")
 LABELS = {"pso": "PSO", "dbo": "DBO", "sdbo": "SDBO", "sdbo-idwa": "SDBO–IDWA"}

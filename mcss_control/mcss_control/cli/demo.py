@@ -22,6 +22,11 @@ from pathlib import Path
 GOAL = (0.0, -2.0, 3.0)  # spec §10.2 q_e
 
 
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="`make demo`: the graph on the fake rig to the paper's goal")
+    p.set_defaults(handler=run)
+
+
 def _figures(summary, scenario, out_dir: Path) -> list:
     import matplotlib
 

@@ -1,4 +1,6 @@
-"""The ROS side of `mcss goal`, `mcss echo` and `mcss record` (see mcss_control.cli_graph)."""
+"""The ROS side of `mcss goal`, `mcss echo` and `mcss record` (see mcss_control.cli.graph): the one module
+of the CLI package that imports rclpy (test/test_purity.py lists it in ROS_SIDE); the commands import it
+only when they run."""
 from __future__ import annotations
 
 import importlib
@@ -52,6 +54,20 @@ def _qos(topic: str):
     return cv.qos(topic)
 
 
+def _spin_while(node: Node, keep_going) -> None:
+    """Spin ``node`` in steps of 0.1 s while ``keep_going()``; Ctrl-C ends the spin quietly."""
+    try:
+        while keep_going():
+            rclpy.spin_once(node, timeout_sec=0.1)
+    except KeyboardInterrupt:
+        pass
+
+
+def _close(node: Node) -> None:
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
 def echo(args) -> int:
     type_name = _topic_type(args.topic)
     cls = _msg_class(type_name)
@@ -73,13 +89,10 @@ def echo(args) -> int:
         print("# stamp [s]  tensions of cables 1..n [N] ('!' = not valid: stale, saturated or faulty)", flush=True)
     deadline = time.monotonic() + args.timeout if args.timeout > 0 else math.inf
     try:
-        while rclpy.ok() and (args.count <= 0 or count["n"] < args.count) and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
+        _spin_while(node, lambda: rclpy.ok() and (args.count <= 0 or count["n"] < args.count)
+                    and time.monotonic() < deadline)
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        _close(node)
     if args.count > 0 and count["n"] < args.count:
         print(f"mcss echo: got {count['n']} of {args.count} messages on {args.topic}", file=sys.stderr)
         return 1
@@ -148,8 +161,7 @@ def goal(args) -> int:
     except KeyboardInterrupt:
         return 130
     finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+        _close(node)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -248,15 +260,11 @@ def record(args) -> int:
     stop = {"flag": False}
     signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__("flag", True))
     try:
-        while not stop["flag"] and time.monotonic() < end:
-            rclpy.spin_once(node, timeout_sec=0.1)
-    except KeyboardInterrupt:
-        pass
+        _spin_while(node, lambda: not stop["flag"] and time.monotonic() < end)
     finally:
         writer.finish()
         fh.close()
-        node.destroy_node()
-        rclpy.try_shutdown()
+        _close(node)
     total = sum(counts.values())
     print(f"mcss record: wrote {total} messages on {sum(1 for v in counts.values() if v)} topics to {path}",
           file=sys.stderr, flush=True)

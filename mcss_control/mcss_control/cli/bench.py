@@ -9,7 +9,7 @@ TABLE4_ALGORITHMS = ("pso", "dbo", "idbo", "sdbo", "sdbo-idwa", "dqn")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("bench", help="reproduce the paper's tables (writes docs/*.md and PNG figures)")
+    p = sub.add_parser("bench", help="reproduce the paper's tables (docs/*.md and PNG figures)")
     b = p.add_subparsers(dest="bench", metavar="BENCH")
     b.required = True
     for name, help_ in (("table2", "Table 2: environment size against runtime"),
@@ -60,7 +60,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.bench == "ablation":
         tables.ablation(args.runs, args.jobs, out)
     elif args.bench == "table3":
-        from mcss_control.bench_table3 import table3
+        from mcss_control.cli.bench_table3 import table3
 
         table3(args.runs, out, scenario=args.scenario)
     elif args.bench == "ompl":

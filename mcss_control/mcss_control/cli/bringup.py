@@ -39,7 +39,7 @@ def find_params_file() -> Path:
         cand = Path(prefix) / "share" / "mcss_control" / "config" / "mcss.yaml"
         if prefix and cand.is_file():
             return cand.resolve()
-    cand = Path(__file__).resolve().parents[1] / "config" / "mcss.yaml"
+    cand = Path(__file__).resolve().parents[2] / "config" / "mcss.yaml"
     if cand.is_file():
         return cand
     raise FileNotFoundError("config/mcss.yaml of mcss_control not found (is the workspace built and sourced?)")

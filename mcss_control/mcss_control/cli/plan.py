@@ -13,7 +13,7 @@ ALGORITHMS = ("sdbo", "dbo", "pso", "idbo", "sdbo-idwa", "dwa", "dqn")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("plan", help="plan the object path of a scenario offline and write a JSON result",
+    p = sub.add_parser("plan", help="plan a scenario offline and write a JSON result",
                        description="Plan the object path of SCENARIO (a shipped name, see `mcss scenario "
                                    "list`, or a file) and write one mcss.plan_result/1 JSON document. "
                                    "Exit 0: success; 1: planned but not collision-free; 2: bad input.")
@@ -155,15 +155,3 @@ def _add_robots(doc, scenario, outcome, args) -> None:
         doc["error"] = {"code": int(code), "name": code.name,
                         "message": f"robots: {len(co['collision_events'])} cable/end collision event(s), "
                                    f"{co['infeasible_samples']} infeasible sample(s) {co['reasons']}"}
-
-
-def demo(args: argparse.Namespace) -> int:
-    """`make demo` until the node graph exists: plan the reference scenario (scenario1) with SDBO."""
-    out = Path("results") / "demo_plan_scenario1_sdbo.json"
-    ns = argparse.Namespace(scenario="scenario1", algorithm="sdbo", seed=1, iterations=100, population=30,
-                            collision="exact", output=str(out), no_robots=False, cable_check=False)
-    rc = run(ns)
-    print(f"mcss demo: wrote {out} ({'success' if rc == EXIT_OK else 'the plan is not collision-free: see above'})",
-          file=sys.stderr)
-    # The demo ran end to end either way; only a broken pipeline (an exception) fails `make demo`.
-    return EXIT_OK
