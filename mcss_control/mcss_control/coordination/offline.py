@@ -1,7 +1,7 @@
 """Force–position cooperative optimisation of the robot ends (spec §8, Eqs. 20–25; Table 3 of §10.5).
 
 Pure module: numpy/scipy and the MCSS core only, no ROS. The coordinator node serves
-:func:`solve_configuration`; the mission pipeline calls :func:`coordinate` on an executed payload trajectory.
+:func:`.configuration.solve_configuration`; the mission pipeline calls :func:`coordinate` on an executed payload trajectory.
 
 Pipeline of :func:`coordinate` (spec §8.3–§8.5):
 
@@ -48,9 +48,10 @@ Design choices where the spec leaves one (all keyword options of :class:`Coordin
   counts are always exact geometry, static + moving obstacles at the sample times.
 * The zero-offset (nominal) solution is evaluated with the same F_rob and kept when the optimiser's best
   is not better (``CoordinationResult.used_nominal``), so the final F_rob never exceeds the nominal's
-  (``optim.minimize`` has no way to seed the initial population).
+  (the nominal also joins the initial population: ``optim.minimize(initial_points=...)``).
 * The offsets vanish at the first and last sample (spec §8.4), so a collision of the nominal there cannot
   be repaired; it is reported (per-sample ``reason``).
+
 The cost function, its n = 3 fast paths and the collision broad phase: :mod:`.problem`.
 """
 from __future__ import annotations
