@@ -71,9 +71,8 @@ def main() -> int:
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
 
-    from mcss_msgs.msg import ObjectSetpoint
+    from mcss_msgs.msg import LocalPlannerDecision, ObjectSetpoint
     from sensor_msgs.msg import JointState
-    from std_msgs.msg import String
 
     from mcss_planning import conversions as cv
 
@@ -94,8 +93,8 @@ def main() -> int:
     node.create_subscription(ObjectSetpoint, "object_setpoint",
                              lambda m: sp.append((time.time(), cv.stamp_s(m.header.stamp), m.mode)),
                              cv.qos("object_setpoint"))
-    node.create_subscription(String, "local_planner/evaluation", lambda m: ev.append(json.loads(m.data)),
-                             cv.qos("local_planner/evaluation"))
+    node.create_subscription(LocalPlannerDecision, "local_planner/decision", ev.append,
+                             cv.qos("local_planner/decision"))
     node.create_subscription(JointState, "robot_1/joint_command", lambda m: jc.append(cv.stamp_s(m.header.stamp)),
                              cv.qos("robot_1/joint_command"))
     ex = MultiThreadedExecutor(num_threads=2)
@@ -114,12 +113,12 @@ def main() -> int:
     node.destroy_node()
     rclpy.try_shutdown()
     result = json.loads(goal.stdout.strip().splitlines()[-1]) if goal.stdout.strip() else {}
-    steps = [e for e in ev if e.get("event") == "step"]
+    steps = [e for e in ev if e.event == LocalPlannerDecision.EVENT_STEP]
     # setpoint stamps in arrival order; the i-th step document belongs to the i-th moving setpoint
     moving = [s for s in sp if s[2] != ObjectSetpoint.MODE_HOLD]
     lat_obs, seen = [], set()
     for s, e in zip(moving, steps):
-        st = e.get("obstacles_stamp_s")
+        st = cv.stamp_s(e.obstacles_stamp) if (e.obstacles_stamp.sec or e.obstacles_stamp.nanosec) else None
         if st is not None and st not in seen:
             seen.add(st)
             lat_obs.append(1e3 * (s[1] - st))
@@ -140,7 +139,7 @@ def main() -> int:
     if gaps.size:
         print(f"  control loop (setpoints):      {1.0 / np.median(gaps):5.2f} Hz median (target "
               f"{1.0 / 0.1:.0f} Hz), period p99 {1e3 * pct(gaps, 99):.1f} ms, max {1e3 * gaps.max():.1f} ms")
-    step_ms = [e["step_ms"] for e in steps if e.get("step_ms") is not None]
+    step_ms = [e.step_ms for e in steps]
     print(f"  local planner step:            p50 {pct(step_ms, 50):.2f} ms   p99 {pct(step_ms, 99):.2f} ms")
     print("  CPU over the motion (% of one core):")
     for p, name in sorted(procs.items(), key=lambda kv: kv[1]):

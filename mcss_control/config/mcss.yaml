@@ -39,12 +39,12 @@
     continuity_weight: 0.1        # spec §8.3 w_c between consecutive setpoints
     setpoint_timeout_s: 0.5       # no setpoint for this long while moving -> hold at the measured joints
     speed_margin: 1.5             # commanded max joint speed = margin * |Δφ| / Δt (capped by the driver)
-    command_rate_hz: 50.0         # joint targets interpolated between setpoints (mcss_control.online.CommandInterpolator)
+    command_rate_hz: 50.0         # joint targets interpolated between setpoints (mcss_control.coordination.interpolation.CommandInterpolator)
     max_joint_step_rad: 0.35      # a joint step above this per 0.1 s of reference is refused (branch flips, wraps)
     joint_limit_margin_rad: 0.05  # the placement keeps every joint this far inside its limits
     min_speed_radps: 0.5          # floor of the commanded joint speed (= the drivers' cap: never brake a lagging joint)
-    placement_load: static        # end placement balances m*g (static) or m*(a - g) (dynamic); see mcss_control.online
-    nominal_pull: 0.0             # 0 = off; > 0 pulls the formation toward the nominal one (see mcss_control.online)
+    placement_load: static        # end placement balances m*g (static) or m*(a - g) (dynamic); see mcss_control.coordination.online
+    nominal_pull: 0.0             # 0 = off; > 0 pulls the formation toward the nominal one (see mcss_control.coordination.online)
 
 /**/supervisor:
   ros__parameters:

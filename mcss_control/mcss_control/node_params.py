@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from typing import Tuple
 
-from mcss_control.online import OnlineParams
+from mcss_control.coordination.online import OnlineParams
 from mcss_control.mission import MissionParams
 from mcss_control.supervision import SupervisorParams
 from mcss_core.params import WORLD_PARAMS, ParamSpec, field_spec

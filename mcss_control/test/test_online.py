@@ -1,4 +1,4 @@
-"""Online coordination (mcss_control.online): per-setpoint ends, joints and tensions from equilibrium."""
+"""Online coordination (mcss_control.coordination.online): per-setpoint ends, joints and tensions from equilibrium."""
 import numpy as np
 import pytest
 from hypothesis import given, settings

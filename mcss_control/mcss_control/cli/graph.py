@@ -59,7 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     e = sub.add_parser("echo", help="print a topic of the graph (tensions, system_status, ...)")
     e.add_argument("topic", help="tensions | expected_tensions | object_state | object_setpoint | system_status "
                                  "| obstacles | robot_<k>/joint_states | robot_<k>/cable_tension | "
-                                 "local_planner/evaluation")
+                                 "local_planner/decision")
     e.add_argument("--namespace", default="mcss")
     e.add_argument("--count", "-n", type=int, default=0, help="stop after this many messages (0 = until Ctrl-C)")
     e.add_argument("--timeout", type=float, default=0.0, help="give up after this many seconds (0 = never)")

@@ -1,12 +1,12 @@
 """coordinator: object setpoint → per-robot joint commands and expected tensions (spec §8, §2.2, §2.4).
 
 Subscribes `object_setpoint` (mcss_msgs/ObjectSetpoint) and `robot_<k>/joint_states`; for each
-setpoint of a motion solves the robot ends with :class:`mcss_control.online.OnlineCoordinator` (least
+setpoint of a motion solves the robot ends with :class:`mcss_control.coordination.online.OnlineCoordinator` (least
 tension variance with continuity, IK nearest the previous joints, tensions from equilibrium with the
 setpoint's acceleration) and publishes `robot_<k>/joint_command` (sensor_msgs/JointState: position =
 target angles, velocity = max joint speeds) and `expected_tensions` (mcss_msgs/CableTensions). An
 setpoint's joint targets are sent as the straight-line interpolation from the previous targets over
-the control period at command_rate_hz (:class:`mcss_control.online.CommandInterpolator`). An
+the control period at command_rate_hz (:class:`mcss_control.coordination.interpolation.CommandInterpolator`). An
 infeasible setpoint sends no command (the arms keep their last target) and publishes the expected
 tensions invalid with the reason logged. A motion (first non-HOLD setpoint after a HOLD) starts from
 the measured joints. Watchdog: no setpoint for setpoint_timeout_s while moving → every arm is
