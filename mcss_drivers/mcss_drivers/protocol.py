@@ -4,7 +4,7 @@ One binary format is shared by every device the drivers talk to (motion cards, t
 tracker, obstacle tracker; architecture §3 "each speaks a small documented wire protocol (UDP
 datagrams: sequence number, timestamp, payload, checksum)"). This module only turns bytes into values
 and back; sockets live in :mod:`mcss_drivers.transport`, the emulated devices in
-:mod:`mcss_drivers.fake_devices`. Pure: struct, zlib, hmac, hashlib, math; no ROS import.
+:mod:`mcss_drivers.fake`. Pure: struct, zlib, hmac, hashlib and mcss_core.validation; no ROS import.
 
 Frame layout (all integers and floats little-endian; ``N`` = payload length)
 -----------------------------------------------------------------------------
@@ -80,7 +80,6 @@ from __future__ import annotations
 
 import hashlib
 import hmac
-import math
 import numbers
 import struct
 import zlib
@@ -88,12 +87,15 @@ from dataclasses import dataclass, field
 from enum import IntEnum, IntFlag
 from typing import Dict, Hashable, Optional, Tuple, Union
 
+from mcss_core.validation import boolean, finite_array, integer, non_negative, number
+
 __all__ = [
     "MAGIC", "VERSION", "FLAG_HMAC", "MIN_KEY_BYTES", "HEADER_SIZE", "CRC_SIZE", "HMAC_SIZE", "MAX_FRAME_BYTES",
     "MAX_OBSTACLES", "OBSTACLE_RECORD_SIZE", "REASONS", "ProtocolError", "MsgType", "JointStatus",
     "TensionStatus", "ShapeCode", "JointCommand", "JointState", "TensionReading", "ObjectPose",
     "ObstacleRecord", "ObstacleList", "Heartbeat", "Message", "Frame", "encode_frame", "decode_frame",
     "encode_payload", "decode_payload", "Header", "peek_header", "SequenceTracker", "SEQUENCE_MODULUS",
+    "check_key",
 ]
 
 MAGIC = b"MCSS"
@@ -166,36 +168,25 @@ _F32_MAX = 3.4028234663852886e38
 
 
 # ---------------------------------------------------------------------------------------------------
-# validation helpers (ValueError naming the field)
-def _finite(value, name: str) -> float:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}: expected a number, got bool {value!r}")
-    try:
-        x = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name}: expected a number, got {type(value).__name__} {value!r}") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name}: must be finite, got {x!r}")
-    return x
-
-
+# validation helpers (ValueError naming the field; the checks are mcss_core.validation's)
 def _vec3(value, name: str) -> Tuple[float, float, float]:
+    """Three finite numbers as a tuple of floats, each checked by ``validation.number`` (so a bool entry
+    is refused; ``validation.vector3`` would give an array and take bools as numbers)."""
     try:
         items = list(value)
     except TypeError:
         raise ValueError(f"{name}: expected 3 numbers, got {type(value).__name__} {value!r}") from None
     if len(items) != 3:
         raise ValueError(f"{name}: expected 3 numbers, got {len(items)}")
-    return tuple(_finite(v, f"{name}[{i}]") for i, v in enumerate(items))  # type: ignore[return-value]
+    return tuple(number(v, f"{name}[{i}]") for i, v in enumerate(items))  # type: ignore[return-value]
 
 
-def _uint(value, name: str, max_value: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise ValueError(f"{name}: expected an integer, got {type(value).__name__} {value!r}")
-    v = int(value)
-    if not 0 <= v <= max_value:
-        raise ValueError(f"{name}: must be in [0, {max_value}], got {v}")
-    return v
+def _status(value, name: str, flags, mask: int):
+    """A status byte as the ``flags`` type, refusing bits outside ``mask`` (reserved, must be 0)."""
+    s = integer(int(value) if isinstance(value, IntFlag) else value, name, ge=0, le=0xFF)
+    if s & ~mask:
+        raise ValueError(f"{name}: reserved bits set in {s:#04x}")
+    return flags(s)
 
 
 def _f32(value: float, name: str) -> float:
@@ -217,10 +208,8 @@ class JointCommand:
     def __post_init__(self) -> None:
         object.__setattr__(self, "angles_rad", _vec3(self.angles_rad, "JointCommand.angles_rad"))
         speeds = _vec3(self.max_speeds_radps, "JointCommand.max_speeds_radps")
-        for i, s in enumerate(speeds):
-            if s < 0.0:
-                raise ValueError(f"JointCommand.max_speeds_radps[{i}]: must be >= 0, got {s!r}")
-        object.__setattr__(self, "max_speeds_radps", speeds)
+        object.__setattr__(self, "max_speeds_radps", tuple(non_negative(v, f"JointCommand.max_speeds_radps[{i}]")
+                                                           for i, v in enumerate(speeds)))
 
 
 @dataclass(frozen=True)
@@ -234,10 +223,7 @@ class JointState:
     def __post_init__(self) -> None:
         object.__setattr__(self, "angles_rad", _vec3(self.angles_rad, "JointState.angles_rad"))
         object.__setattr__(self, "velocities_radps", _vec3(self.velocities_radps, "JointState.velocities_radps"))
-        s = _uint(int(self.status) if isinstance(self.status, IntFlag) else self.status, "JointState.status", 0xFF)
-        if s & ~_JOINT_MASK:
-            raise ValueError(f"JointState.status: reserved bits set in {s:#04x}")
-        object.__setattr__(self, "status", JointStatus(s))
+        object.__setattr__(self, "status", _status(self.status, "JointState.status", JointStatus, _JOINT_MASK))
 
     @property
     def enabled(self) -> bool:
@@ -260,12 +246,9 @@ class TensionReading:
     status: TensionStatus = TensionStatus.OK
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "tension_n", _finite(self.tension_n, "TensionReading.tension_n"))
-        s = _uint(int(self.status) if isinstance(self.status, IntFlag) else self.status,
-                  "TensionReading.status", 0xFF)
-        if s & ~_TENSION_MASK:
-            raise ValueError(f"TensionReading.status: reserved bits set in {s:#04x}")
-        object.__setattr__(self, "status", TensionStatus(s))
+        object.__setattr__(self, "tension_n", number(self.tension_n, "TensionReading.tension_n"))
+        object.__setattr__(self, "status", _status(self.status, "TensionReading.status", TensionStatus,
+                                                   _TENSION_MASK))
 
     @property
     def ok(self) -> bool:
@@ -291,8 +274,7 @@ class ObjectPose:
     def __post_init__(self) -> None:
         object.__setattr__(self, "position_m", _vec3(self.position_m, "ObjectPose.position_m"))
         object.__setattr__(self, "velocity_mps", _vec3(self.velocity_mps, "ObjectPose.velocity_mps"))
-        if not isinstance(self.valid, bool):
-            raise ValueError(f"ObjectPose.valid: expected a bool, got {type(self.valid).__name__}")
+        object.__setattr__(self, "valid", boolean(self.valid, "ObjectPose.valid"))
 
 
 @dataclass(frozen=True)
@@ -308,7 +290,8 @@ class ObstacleRecord:
     velocity_mps: Tuple[float, float, float]
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "obstacle_id", _uint(self.obstacle_id, "ObstacleRecord.obstacle_id", _U16_MAX))
+        object.__setattr__(self, "obstacle_id", integer(self.obstacle_id, "ObstacleRecord.obstacle_id", ge=0,
+                                                        le=_U16_MAX))
         code = self.shape
         if isinstance(code, bool) or not isinstance(code, numbers.Integral) \
                 or int(code) not in ShapeCode._value2member_map_:
@@ -433,9 +416,10 @@ def encode_payload(message: Message) -> bytes:
 
 
 def _check_finite(values, what: str) -> None:
-    for i, v in enumerate(values):
-        if not math.isfinite(v):
-            raise ProtocolError("non_finite", f"{what}[{i}] is {v!r}")
+    try:
+        finite_array(values, what)
+    except ValueError as exc:
+        raise ProtocolError("non_finite", str(exc)) from None
 
 
 def _fixed(payload: bytes, s: struct.Struct, name: str) -> tuple:
@@ -500,7 +484,8 @@ def decode_payload(msg_type: MsgType, payload: bytes) -> Message:
 
 # ---------------------------------------------------------------------------------------------------
 # frames
-def _check_key(key) -> bytes:
+def check_key(key) -> bytes:
+    """``key`` as bytes if it can be an HMAC key (bytes of at least :data:`MIN_KEY_BYTES`)."""
     if not isinstance(key, (bytes, bytearray)):
         raise ValueError(f"key: expected bytes, got {type(key).__name__}")
     if len(key) < MIN_KEY_BYTES:
@@ -522,12 +507,12 @@ def encode_frame(message: Message, *, device_id: int, sequence: int, timestamp_n
     if msg_type is None:
         raise ValueError(f"message: expected one of {', '.join(t.__name__ for t in _TYPE_OF)}, "
                          f"got {type(message).__name__}")
-    dev = _uint(device_id, "device_id", 0xFF)
-    seq = _uint(sequence, "sequence", SEQUENCE_MODULUS - 1)
-    ts = _uint(timestamp_ns, "timestamp_ns", _U64_MAX)
+    dev = integer(device_id, "device_id", ge=0, le=0xFF)
+    seq = integer(sequence, "sequence", ge=0, le=SEQUENCE_MODULUS - 1)
+    ts = integer(timestamp_ns, "timestamp_ns", ge=0, le=_U64_MAX)
     payload = encode_payload(message)
     flags = FLAG_HMAC if key is not None else 0
-    k = _check_key(key) if key is not None else None
+    k = check_key(key) if key is not None else None
     size = HEADER_SIZE + len(payload) + CRC_SIZE + (HMAC_SIZE if k else 0)
     if len(payload) > _U16_MAX or size > MAX_FRAME_BYTES:
         raise ValueError(f"message: frame of {size} bytes exceeds {MAX_FRAME_BYTES}")
@@ -588,7 +573,7 @@ def decode_frame(data, key: Optional[bytes] = None) -> Frame:
     With ``key`` the frame must carry a valid HMAC trailer; without, a tagged frame is rejected.
     """
     if key is not None:
-        key = _check_key(key)  # a bad key is the caller's error (ValueError), not the frame's
+        key = check_key(key)  # a bad key is the caller's error (ValueError), not the frame's
     data = _as_bytes(data)
     hdr = _header(data)
     flags, plen = hdr.flags, hdr.payload_length
@@ -638,12 +623,8 @@ class SequenceTracker:
     """
 
     def __init__(self, window: int = 64, max_senders: int = 256):
-        self._window = _uint(window, "window", 1 << 16)
-        if self._window < 1:
-            raise ValueError("window: must be >= 1")
-        self._max_senders = _uint(max_senders, "max_senders", 1 << 20)
-        if self._max_senders < 1:
-            raise ValueError("max_senders: must be >= 1")
+        self._window = integer(window, "window", ge=1, le=1 << 16)
+        self._max_senders = integer(max_senders, "max_senders", ge=1, le=1 << 20)
         self._state: Dict[Hashable, Tuple[int, int]] = {}  # sender -> (highest, bitmask of accepted)
         self._rejections: Dict[str, int] = {r: 0 for r in SEQUENCE_REASONS}
         self._accepted = 0
@@ -673,7 +654,7 @@ class SequenceTracker:
     def check(self, sender: Hashable, sequence: int) -> Optional[str]:
         """The rejection reason for ``sequence`` from ``sender``, or None if it would be accepted
         (nothing is recorded)."""
-        seq = _uint(sequence, "sequence", SEQUENCE_MODULUS - 1)
+        seq = integer(sequence, "sequence", ge=0, le=SEQUENCE_MODULUS - 1)
         st = self._state.get(sender)
         if st is None:
             return "too_many_senders" if len(self._state) >= self._max_senders else None

@@ -10,19 +10,21 @@ from protocol"); framing, checksums and authentication are :mod:`mcss_drivers.pr
 
 Both implement the :class:`Transport` interface: ``send(data, peer=None) -> bool`` (False = dropped,
 never blocks), ``recv(timeout_s=None) -> Optional[Datagram]``, ``recv_many(max_count, timeout_s=0.0)``,
-``close()``. Nothing here queues without bound. Pure: socket, select, threading; no ROS import.
+``close()``. Nothing here queues without bound. Pure: socket, select, threading and
+mcss_core.validation; no ROS import.
 """
 from __future__ import annotations
 
 import ipaddress
-import math
 import select
 import socket
 import threading
 import time
 from collections import deque
 from dataclasses import dataclass
-from typing import Deque, Dict, List, Optional, Protocol, Tuple
+from typing import Callable, Deque, Dict, List, Optional, Protocol, Tuple
+
+from mcss_core import validation as val
 
 __all__ = ["Address", "Datagram", "TransportError", "Transport", "UdpEndpoint", "LoopbackEndpoint",
            "LoopbackPair", "is_loopback", "MAX_DATAGRAM_BYTES", "DEFAULT_RECV_TIMEOUT_S"]
@@ -57,20 +59,37 @@ class Transport(Protocol):
     def close(self) -> None: ...
 
 
-def _timeout(value, name: str) -> float:
+def _checked(check, value, name: str, **bounds):
+    """``check(value, name, **bounds)`` of :mod:`mcss_core.validation`, its ValueError as a TransportError."""
     try:
-        t = float(value)
-    except (TypeError, ValueError):
-        raise TransportError(f"{name}: expected a number of seconds, got {value!r}") from None
-    if not math.isfinite(t) or t < 0.0 or t > _MAX_TIMEOUT_S:
-        raise TransportError(f"{name}: must be in [0, {_MAX_TIMEOUT_S:g}] s, got {value!r}")
-    return t
+        return check(value, name, **bounds)
+    except ValueError as exc:
+        raise TransportError(str(exc)) from None
+
+
+def _timeout(value, name: str) -> float:
+    return _checked(val.number, value, name, ge=0.0, le=_MAX_TIMEOUT_S)
 
 
 def _count(value, name: str) -> int:
-    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-        raise TransportError(f"{name}: expected a positive integer, got {value!r}")
-    return value
+    return _checked(val.integer, value, name, ge=1)
+
+
+def _recv_batch(recv: Callable[[float], Optional[Datagram]], poll: Callable[[], Optional[Datagram]],
+                max_count: int, timeout_s: float) -> List[Datagram]:
+    """``recv_many`` of an endpoint: up to ``max_count`` datagrams, waiting at most ``timeout_s`` for the
+    first (``recv``), then taking what is already waiting (``poll``)."""
+    n = _count(max_count, "max_count")
+    first = recv(timeout_s)
+    if first is None:
+        return []
+    out = [first]
+    while len(out) < n:
+        got = poll()
+        if got is None:
+            break
+        out.append(got)
+    return out
 
 
 def _payload(data, max_bytes: int) -> bytes:
@@ -236,17 +255,7 @@ class UdpEndpoint:
     def recv_many(self, max_count: int, timeout_s: float = 0.0) -> List[Datagram]:
         """Up to ``max_count`` datagrams: waits at most ``timeout_s`` for the first, then takes what is
         already waiting."""
-        n = _count(max_count, "max_count")
-        first = self.recv(timeout_s)
-        if first is None:
-            return []
-        out = [first]
-        while len(out) < n:
-            got = self._recv_now()
-            if got is None:
-                break
-            out.append(got)
-        return out
+        return _recv_batch(self.recv, self._recv_now, max_count, timeout_s)
 
     def close(self) -> None:
         if self._sock is not None:
@@ -332,17 +341,7 @@ class LoopbackEndpoint:
                 self._cond.wait(remaining)
 
     def recv_many(self, max_count: int, timeout_s: float = 0.0) -> List[Datagram]:
-        n = _count(max_count, "max_count")
-        first = self.recv(timeout_s)
-        if first is None:
-            return []
-        out = [first]
-        while len(out) < n:
-            got = self.recv(0.0)
-            if got is None:
-                break
-            out.append(got)
-        return out
+        return _recv_batch(self.recv, lambda: self.recv(0.0), max_count, timeout_s)
 
     def close(self) -> None:
         with self._cond:
