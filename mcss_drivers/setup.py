@@ -25,6 +25,6 @@ setup(
         'tension_sensor_driver = mcss_drivers.nodes.tension_sensor_driver:main',
         'object_tracker = mcss_drivers.nodes.object_tracker:main',
         'obstacle_tracker = mcss_drivers.nodes.obstacle_tracker:main',
-        'fake_rig = mcss_drivers.fake_rig_process:main',
+        'fake_rig = mcss_drivers.fake.process:main',
     ]},
 )

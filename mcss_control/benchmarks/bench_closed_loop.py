@@ -18,7 +18,7 @@ import numpy as np
 
 from mcss_control.online import CommandInterpolator, OnlineCoordinator, OnlineParams
 from mcss_core.config import load_scenario
-from mcss_drivers.fake_devices import FakeRig, FakeRigOptions
+from mcss_drivers.fake import FakeRig, FakeRigOptions
 from mcss_drivers.protocol import JointCommand
 
 LEGS = [(0.0, 2.0, 1.0), (0.0, -2.0, 3.0), (0.5, -1.0, 3.0), (0.0, -2.0, 3.0), (0.5, -1.0, 3.0)]

@@ -59,7 +59,7 @@ def graph_processes(params_file: Path, n_robots: int, *, fake: bool = True, name
 
     procs: List[ProcessSpec] = []
     if fake:
-        argv = [python, "-m", "mcss_drivers.fake_rig_process", "--params", str(params_file)]
+        argv = [python, "-m", "mcss_drivers.fake.process", "--params", str(params_file)]
         if fake_rig_log is not None:
             argv += ["--log", str(fake_rig_log)]
         procs.append(ProcessSpec("fake_rig", tuple(argv)))

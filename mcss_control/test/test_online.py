@@ -10,7 +10,7 @@ from mcss_core.config import load_scenario
 from mcss_core.errors import ErrorCode
 from mcss_control.coordination import solve_configuration
 from mcss_control.online import OnlineCoordinator, OnlineParams
-from mcss_drivers.fake_devices import initial_joints_for
+from mcss_drivers.fake import initial_joints_for
 
 SC = load_scenario("scenario1")
 RIG = SC.rig

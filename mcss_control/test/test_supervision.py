@@ -6,7 +6,7 @@ import numpy as np
 from mcss_core.config import load_scenario
 from mcss_core.geometry import ObstacleSet, Sphere
 from mcss_control.supervision import Supervisor, SupervisorParams
-from mcss_drivers.fake_devices import initial_joints_for
+from mcss_drivers.fake import initial_joints_for
 
 SC = load_scenario("scenario1")
 RIG = SC.rig

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from mcss_core.config import load_scenario
 from mcss_core.geometry import Cuboid, Cylinder, Sphere
 from mcss_drivers import driver_core as dc
-from mcss_drivers import fake_devices as fd
+from mcss_drivers import fake as fd
 from mcss_drivers import protocol as p
 
 PI = math.pi

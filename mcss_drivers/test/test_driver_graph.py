@@ -24,7 +24,7 @@ from sensor_msgs.msg import JointState
 from mcss_core.config import load_scenario
 from mcss_core.geometry import Cuboid, Cylinder, Sphere
 from mcss_drivers.conversions import obstacle_msg_to_shape, qos_profile
-from mcss_drivers.fake_devices import initial_joints_for
+from mcss_drivers.fake import initial_joints_for
 from mcss_msgs.msg import CableTensions, ObjectState, ObstacleArray
 
 REPO = Path(__file__).resolve().parents[2]
@@ -58,7 +58,7 @@ class Graph:
         return (self.tmp / f"{name}.{stream}").read_text()
 
     def start_all(self):
-        self.start("fake_rig", ["-m", "mcss_drivers.fake_rig_process", "--params", str(PARAMS),
+        self.start("fake_rig", ["-m", "mcss_drivers.fake.process", "--params", str(PARAMS),
                                 "--udp-base-port", str(self.base), "--log", str(self.log_path),
                                 "--ros-args", "-r", "__node:=fake_rig"])
         common = ["--params-file", str(PARAMS), "-p", f"udp_base_port:={self.base}"]

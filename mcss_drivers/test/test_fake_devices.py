@@ -10,7 +10,7 @@ from scipy.optimize import nnls
 
 from mcss_core import statics
 from mcss_core.config import ObjectConfig, load_rig, load_scenario
-from mcss_drivers import fake_devices as fd
+from mcss_drivers import fake as fd
 from mcss_drivers import protocol as p
 
 KEY = b"k" * 32

@@ -14,8 +14,8 @@ import pytest
 
 from mcss_core.graph import UdpPorts
 from mcss_drivers import driver_core as dc
-from mcss_drivers import fake_rig_process as frp
-from mcss_drivers.fake_devices import DeviceKind, DeviceRef, initial_joints_for
+from mcss_drivers.fake import process as frp
+from mcss_drivers.fake import DeviceKind, DeviceRef, initial_joints_for
 from mcss_drivers.transport import UdpEndpoint
 
 REPO = Path(__file__).resolve().parents[2]
@@ -153,7 +153,7 @@ def test_steps_are_fixed_and_a_backlog_is_dropped(udp_base):
 # ---------------------------------------------------------------------------------------------------
 # the executable
 def _run(args, **kw):
-    return subprocess.Popen([sys.executable, "-m", "mcss_drivers.fake_rig_process", *args], stdout=subprocess.PIPE,
+    return subprocess.Popen([sys.executable, "-m", "mcss_drivers.fake.process", *args], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=dict(os.environ), **kw)
 
 

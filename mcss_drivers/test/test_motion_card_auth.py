@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from mcss_drivers import driver_core as dc
-from mcss_drivers import fake_rig_process as frp
+from mcss_drivers.fake import process as frp
 from mcss_drivers import protocol as p
-from mcss_drivers.fake_devices import initial_joints_for
+from mcss_drivers.fake import initial_joints_for
 from mcss_drivers.transport import UdpEndpoint
 
 KEY = bytes(range(32))

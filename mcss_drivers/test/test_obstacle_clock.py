@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mcss_core.config import load_scenario
-from mcss_drivers import fake_devices as fd
+from mcss_drivers import fake as fd
 from mcss_drivers import protocol as p
 
 DT = 0.01

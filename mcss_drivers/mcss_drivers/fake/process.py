@@ -7,7 +7,7 @@ Settings come from the params file's ``/**`` and ``fake_rig`` sections
 physics_rate_hz, obstacle_clock, motion_threshold_m and the device stream rates joint_state_rate_hz,
 tension_rate_hz, object_rate_hz, obstacle_rate_hz); command-line flags override them.
 
-It builds :class:`mcss_drivers.fake_devices.FakeRig` for the scenario (``rng =
+It builds :class:`mcss_drivers.fake.FakeRig` for the scenario (``rng =
 numpy.random.default_rng(seed)``), binds one :class:`~mcss_drivers.transport.UdpEndpoint` per motion
 card at ``UdpPorts.motion_card(k)`` and one sensor source at ``UdpPorts.sensor_source()`` (host
 ``device_host``, loopback only) and runs at ``physics_rate_hz`` on the monotonic wall clock: every
@@ -47,13 +47,15 @@ from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
+from mcss_core import validation as val
 from mcss_core.config import shape_to_dict
 from mcss_core.graph import ParamsError, UdpPorts, load_params, node_params
 
-from .driver_core import (COMMON_PARAMS, MOTION_CARD_KEY_FILE, DriverConfigError, ParamSpec, load_graph_scenario,
-                          motion_card_key)
-from .fake_devices import FaultSwitches, OBSTACLE_CLOCKS, DeviceKind, DeviceRef, FakeRig, FakeRigOptions, OutgoingFrame
-from .transport import TransportError, UdpEndpoint, is_loopback
+from ..driver_core import (COMMON_PARAMS, MOTION_CARD_KEY_FILE, DriverConfigError, ParamSpec, load_graph_scenario,
+                           motion_card_key)
+from ..transport import TransportError, UdpEndpoint, is_loopback
+from .faults import OBSTACLE_CLOCKS, FakeRigOptions, FaultSwitches
+from .rig import DeviceKind, DeviceRef, FakeRig, OutgoingFrame
 
 __all__ = ["FAKE_RIG_PARAMS", "MAX_STEP_S", "LOG_PERIOD_S", "FakeRigSettings", "parse_args", "settings_from",
            "driver_port", "FakeRigProcess", "main"]
@@ -114,14 +116,13 @@ def settings_from(values: Mapping[str, Any], own_section: Sequence[str] = (), *,
         if name not in _SPECS and name not in _KNOWN_COMMON:
             raise DriverConfigError(f"parameter {name}: unknown fake_rig parameter (known: {', '.join(_SPECS)})")
     v = {name: spec.check(values[name]) if name in values else spec.default for name, spec in _SPECS.items()}
-    if v["obstacle_clock"] not in OBSTACLE_CLOCKS:
-        raise DriverConfigError(f"parameter obstacle_clock: must be one of {', '.join(OBSTACLE_CLOCKS)}, "
-                                f"got {v['obstacle_clock']!r}")
+    try:
+        val.one_of(v["obstacle_clock"], "parameter obstacle_clock", OBSTACLE_CLOCKS)
+        d = val.non_negative(duration_s, "--duration-s")
+    except ValueError as exc:
+        raise DriverConfigError(str(exc)) from None
     if not is_loopback(v["device_host"]):
         raise DriverConfigError(f"parameter device_host: {v['device_host']!r} is not a loopback address")
-    d = float(duration_s)
-    if not math.isfinite(d) or d < 0.0:
-        raise DriverConfigError(f"--duration-s: must be a finite number >= 0, got {duration_s!r}")
     return FakeRigSettings(log_path=log_path, duration_s=d, **v)
 
 
@@ -336,7 +337,7 @@ class FakeRigProcess:
 
     def receive_faults(self) -> int:
         """Fault switches from the control port (base + 98): a JSON datagram ``{"faults": {field: value}}``
-        (fields of :class:`mcss_drivers.fake_devices.FaultSwitches`; ``{}`` clears every fault) replaces the
+        (fields of :class:`mcss_drivers.fake.FaultSwitches`; ``{}`` clears every fault) replaces the
         active switches. The reply is ``{"ok": true, "faults": {...}}`` or ``{"ok": false, "error": "..."}``
         naming the field; each change is a ``fault`` record in the ground-truth log."""
         if self.control is None:
