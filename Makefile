@@ -6,7 +6,7 @@ SHELL := /bin/bash
 PYTHON ?= python3.11
 VENV := .venv
 WS := ros2_ws
-PACKAGES := mcss_msgs mcss_core mcss_planning mcss_control mcss_drivers
+PACKAGES := mcss_msgs mcss_core mcss_ros mcss_planning mcss_control mcss_drivers
 # DDS never leaves loopback, in every process this Makefile starts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE := LOCALHOST
 export ROS_LOG_DIR ?= $(CURDIR)/.ros/log

@@ -25,3 +25,4 @@ import mcss_control  # noqa: E402,F401
 import mcss_core  # noqa: E402,F401
 import mcss_drivers  # noqa: E402,F401
 import mcss_planning  # noqa: E402,F401
+import mcss_ros  # noqa: E402,F401

@@ -52,10 +52,11 @@ RUN grep -E '^(python-fcl|mcap|mcap-ros2-support|lz4|zstandard)==' /tmp/mcss/req
  && python3 -c "import fcl, mcap, mcap_ros2, numpy, scipy, yaml; print('numpy', numpy.__version__, 'scipy', scipy.__version__)" \
  && rm -rf /tmp/mcss
 
-# The workspace: the five packages from their own package files, built with colcon as on a lab machine.
+# The workspace: the six packages from their own package files, built with colcon as on a lab machine.
 WORKDIR /opt/mcss
 COPY mcss_msgs src/mcss_msgs
 COPY mcss_core src/mcss_core
+COPY mcss_ros src/mcss_ros
 COPY mcss_planning src/mcss_planning
 COPY mcss_control src/mcss_control
 COPY mcss_drivers src/mcss_drivers

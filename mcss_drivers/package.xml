@@ -7,6 +7,7 @@
   <maintainer email="mcss@example.com">MCSS team</maintainer>
   <license>Apache-2.0</license>
   <depend>mcss_core</depend>
+  <depend>mcss_ros</depend>
   <depend>mcss_msgs</depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

@@ -145,7 +145,7 @@ class GraphClient:
         from mcss_msgs.msg import CableTensions, SystemStatus
         from mcss_msgs.srv import SolveConfiguration
 
-        from mcss_planning import conversions as cv
+        from mcss_ros import conversions as cv
 
         self.cv = cv
         self.MoveObject, self.PlanPath, self.SolveConfiguration = MoveObject, PlanPath, SolveConfiguration

@@ -35,7 +35,7 @@ from mcss_core.graph import load_params, node_params
 
 REPO = Path(__file__).resolve().parents[1]
 DOCKER = REPO / "docker"
-PY_PACKAGES = ["mcss_core", "mcss_planning", "mcss_control", "mcss_drivers"]
+PY_PACKAGES = ["mcss_core", "mcss_ros", "mcss_planning", "mcss_control", "mcss_drivers"]
 ALL_PACKAGES = ["mcss_msgs"] + PY_PACKAGES
 LAUNCH_FILE = REPO / "mcss_control" / "launch" / "bringup.launch.py"
 PARAMS_FILE = REPO / "mcss_control" / "config" / "mcss.yaml"

@@ -5,7 +5,7 @@
 #
 #   tools/clean_build_check.sh        (about 2 minutes on 2 cores; not part of `make test`)
 #
-# 1. copies the five packages, only the files git sees (tracked, or untracked and not ignored: no build
+# 1. copies the six packages, only the files git sees (tracked, or untracked and not ignored: no build
 #    products, caches or local leftovers), into $MCSS_CLEAN_BUILD_DIR/src (default /tmp/mcss-clean-build);
 # 2. builds them there with colcon, NOT --symlink-install, tests off;
 # 3. in a fresh environment (env -i, only that install sourced; the venv supplies ROS itself, there being no
@@ -18,7 +18,7 @@ set -eo pipefail
 REPO="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 WORK="${MCSS_CLEAN_BUILD_DIR:-/tmp/mcss-clean-build}"
 VENV="$REPO/.venv"
-PACKAGES=(mcss_msgs mcss_core mcss_planning mcss_control mcss_drivers)
+PACKAGES=(mcss_msgs mcss_core mcss_ros mcss_planning mcss_control mcss_drivers)
 [[ -f "$VENV/local_setup.bash" ]] || { echo "clean_build_check: run 'make setup' first (no $VENV)"; exit 2; }
 
 start=$(date +%s)

@@ -74,7 +74,7 @@ def main() -> int:
     from mcss_msgs.msg import LocalPlannerDecision, ObjectSetpoint
     from sensor_msgs.msg import JointState
 
-    from mcss_planning import conversions as cv
+    from mcss_ros import conversions as cv
 
     work = Path(tempfile.mkdtemp(prefix="mcss-bench-graph-"))
     base = random.SystemRandom().randrange(20000, 40000, 10)

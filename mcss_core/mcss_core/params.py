@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Dict, Mapping, Optional, Sequence, Tuple
 
 __all__ = ["ParameterError", "ParamSpec", "PARAM_KINDS", "WORLD_PARAMS", "field_spec", "specs_by_name",
-           "dataclass_values"]
+           "dataclass_values", "load_graph_scenario"]
 
 #: the parameter types a spec may have (ROS parameter types of the same names)
 PARAM_KINDS = ("string", "int", "float", "bool")
@@ -128,3 +128,25 @@ WORLD_PARAMS: Tuple[ParamSpec, ...] = (
     ParamSpec("scenario", "string", "scenario1", "shipped scenario name or a scenario file path"),
     ParamSpec("rig", "string", "", "'' = the scenario's own rig; else a shipped rig name or a rig file path"),
 )
+
+
+def load_graph_scenario(scenario: str, rig: str = ""):
+    """The scenario named by the ``scenario`` parameter, with the rig of the ``rig`` parameter when it is
+    not empty (every node and the fake rig load their world this way). Raises :class:`ParameterError`
+    naming the parameter."""
+    from mcss_core.config import ConfigError, load_rig, load_scenario
+
+    try:
+        sc = load_scenario(scenario)
+    except (ConfigError, OSError, ValueError) as exc:
+        raise ParameterError(f"parameter scenario: cannot load {scenario!r}: {exc}") from None
+    if rig:
+        try:
+            rig_cfg = load_rig(rig)
+        except (ConfigError, OSError, ValueError) as exc:
+            raise ParameterError(f"parameter rig: cannot load {rig!r}: {exc}") from None
+        try:
+            sc = dataclasses.replace(sc, rig=rig_cfg, rig_ref=rig)
+        except (ConfigError, ValueError) as exc:
+            raise ParameterError(f"parameter rig: {rig!r} does not fit scenario {sc.name!r}: {exc}") from None
+    return sc

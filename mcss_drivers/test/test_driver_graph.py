@@ -23,7 +23,7 @@ from sensor_msgs.msg import JointState
 
 from mcss_core.config import load_scenario
 from mcss_core.geometry import Cuboid, Cylinder, Sphere
-from mcss_drivers.conversions import obstacle_msg_to_shape, qos_profile
+from mcss_ros.conversions import msg_to_shape, qos
 from mcss_drivers.fake import initial_joints_for
 from mcss_msgs.msg import CableTensions, ObjectState, ObstacleArray
 
@@ -113,15 +113,15 @@ class Probe:
         sub = self.node.create_subscription
         for k in range(1, N + 1):
             sub(JointState, f"/mcss/robot_{k}/joint_states", lambda m, k=k: self.joint_states[k].append(m),
-                qos_profile(f"robot_{k}/joint_states"))
+                qos(f"robot_{k}/joint_states"))
             sub(CableTensions, f"/mcss/robot_{k}/cable_tension", lambda m, k=k: self.cable[k].append(m),
-                qos_profile(f"robot_{k}/cable_tension"))
-        sub(CableTensions, "/mcss/tensions", self.tensions.append, qos_profile("tensions"))
-        sub(ObjectState, "/mcss/object_state", self.object.append, qos_profile("object_state"))
-        sub(ObstacleArray, "/mcss/obstacles", self.obstacles.append, qos_profile("obstacles"))
-        sub(ObstacleArray, "/mcss/static_obstacles", self.statics.append, qos_profile("static_obstacles"))
+                qos(f"robot_{k}/cable_tension"))
+        sub(CableTensions, "/mcss/tensions", self.tensions.append, qos("tensions"))
+        sub(ObjectState, "/mcss/object_state", self.object.append, qos("object_state"))
+        sub(ObstacleArray, "/mcss/obstacles", self.obstacles.append, qos("obstacles"))
+        sub(ObstacleArray, "/mcss/static_obstacles", self.statics.append, qos("static_obstacles"))
         self.cmd = self.node.create_publisher(JointState, "/mcss/robot_1/joint_command",
-                                              qos_profile("robot_1/joint_command"))
+                                              qos("robot_1/joint_command"))
 
     def spin_until(self, cond, timeout_s):
         deadline = time.monotonic() + timeout_s
@@ -217,7 +217,7 @@ def test_obstacles_lists_the_dynamic_obstacles(graph, scenario):
     for o, d in zip(m.obstacles, scenario.dynamic_obstacles):
         assert not o.is_static
         assert o.stamp.sec > 0
-        shape = obstacle_msg_to_shape(o)
+        shape = msg_to_shape(o)
         assert type(shape) is type(d.shape)
         # the object has not moved yet: with the 'motion' obstacle clock they sit at their start (+ noise)
         np.testing.assert_allclose(shape.reference_point_m, d.from_m, atol=0.05)
@@ -230,7 +230,7 @@ def test_static_obstacles_are_latched_with_the_scenario_shapes(graph, scenario):
     assert [o.id for o in m.obstacles] == [f"static_{i}" for i in range(12)]
     for o, s in zip(m.obstacles, scenario.static_obstacles):
         assert o.is_static
-        got = obstacle_msg_to_shape(o)
+        got = msg_to_shape(o)
         assert got == s, (got, s)
         assert isinstance(got, (Sphere, Cylinder, Cuboid))
 

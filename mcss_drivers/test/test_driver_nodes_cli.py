@@ -77,7 +77,7 @@ def test_parameter_precedence(tmp_path, udp_base):
     `/**`; `-p` beats every file section (rcl alone would let a `/**/motion_card_driver` section win)."""
     import rclpy
 
-    from mcss_drivers.nodes.common import overrides_from, params_file_defaults
+    from mcss_ros.node import overrides_from, params_file_defaults
     from mcss_drivers.nodes.motion_card_driver import MotionCardDriverNode
 
     f = tmp_path / "p.yaml"
@@ -95,7 +95,7 @@ def test_parameter_precedence(tmp_path, udp_base):
     rclpy.init(args=argv)
     node = None
     try:
-        node = MotionCardDriverNode(overrides_from(NODE_PARAMS["motion_card_driver"], bare, cli), sorted(bare))
+        node = MotionCardDriverNode(overrides_from(NODE_PARAMS["motion_card_driver"], bare, cli))
         assert node.params["max_joint_speed_radps"] == 0.25  # bare section
         assert node.params["heartbeat_period_s"] == 1.5  # bare section beats /**
         assert node.params["stale_after_s"] == 0.9  # -p beats both

@@ -14,7 +14,7 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.node import Node
 
-from mcss_control import conversions as cv
+from mcss_ros import conversions as cv
 from mcss_core.errors import ErrorCode
 from mcss_core.graph import TOPICS, topic_entry
 

@@ -28,7 +28,7 @@ from mcss_msgs.msg import CableTensions, ObjectSetpoint
 from mcss_msgs.srv import SolveConfiguration
 from sensor_msgs.msg import JointState
 
-from mcss_control import conversions as cv
+from mcss_ros import conversions as cv
 from mcss_control.coordination import solve_configuration
 from mcss_control.coordination.interpolation import CommandInterpolator
 from mcss_control.coordination.online import OnlineCoordinator, OnlineParams
@@ -37,14 +37,14 @@ from mcss_core.geometry import ObstacleSet
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import COORDINATOR_PARAMS
 from mcss_core.params import dataclass_values
-from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
+from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 
 
 class Coordinator(Node):
-    def __init__(self):
-        super().__init__("coordinator")
+    def __init__(self, overrides=()):
+        super().__init__("coordinator", parameter_overrides=list(overrides))
         v = declare_specs(self, COORDINATOR_PARAMS)
-        self.scenario = load_world(self, v)
+        self.scenario = load_world(v)
         self.rig = self.scenario.rig
         try:
             self.core = OnlineCoordinator(self.rig, OnlineParams(**dataclass_values(OnlineParams, v)))
@@ -88,7 +88,7 @@ class Coordinator(Node):
     def _send(self, joints, speeds) -> None:
         stamp = self.get_clock().now().to_msg()
         for k in range(self.n):
-            self.cmd_pubs[k].publish(cv.joint_command(k + 1, joints[k], speeds[k], stamp))
+            self.cmd_pubs[k].publish(cv.joint_command_msg(k + 1, joints[k], speeds[k], stamp))
 
     def _hold(self, why: str) -> None:
         self.interp.stop()
@@ -115,7 +115,7 @@ class Coordinator(Node):
         q_prev = self.core.joints_rad.copy()
         sol = self.core.solve(cv.xyz(sp.position), cv.xyz(sp.acceleration), dt)
         stamp = self.get_clock().now().to_msg()
-        self.exp_pub.publish(cv.tensions_msg(sol.tensions_n, [sol.feasible] * self.n, self.rig.tension_limits_n, stamp))
+        self.exp_pub.publish(cv.cable_tensions_msg(sol.tensions_n, [sol.feasible] * self.n, self.rig.tension_limits_n, stamp))
         if sol.feasible:  # from the last target to this one over Δt, at the command rate
             self.speeds = sol.max_speeds_radps
             self.interp.start(q_prev, sol.joints_rad, self._now_s(), dt)
@@ -153,7 +153,7 @@ class Coordinator(Node):
 
 
 def main(args=None) -> int:
-    return run_node(Coordinator, __doc__, args)
+    return run_node("coordinator", Coordinator, COORDINATOR_PARAMS, help_text("coordinator", __doc__, COORDINATOR_PARAMS), args)
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
-from mcss_control import conversions as cv
+from mcss_ros import conversions as cv
 from mcss_control.mission import MissionMonitor, MissionParams, Outcome
 from mcss_core import kinematics as kin
 from mcss_core.errors import ErrorCode, McssError
@@ -43,7 +43,7 @@ from mcss_core.geometry import Cylinder, Sphere
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import MISSION_PARAMS
 from mcss_core.params import dataclass_values
-from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
+from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 from mcss_planning.planners import GLOBAL_ALGORITHMS
 
 #: LocalPlannerDecision EVENT_* -> the monitor's event names
@@ -52,10 +52,10 @@ _EVENTS = {LocalPlannerDecision.EVENT_STEP: "step", LocalPlannerDecision.EVENT_S
 
 
 class Mission(Node):
-    def __init__(self):
-        super().__init__("mission")
+    def __init__(self, overrides=()):
+        super().__init__("mission", parameter_overrides=list(overrides))
         v = declare_specs(self, MISSION_PARAMS)
-        self.scenario = load_world(self, v)
+        self.scenario = load_world(v)
         self.rig = self.scenario.rig
         try:
             params = MissionParams(**dataclass_values(MissionParams, v))
@@ -345,7 +345,7 @@ class Mission(Node):
 
 
 def main(args=None) -> int:
-    return run_node(Mission, __doc__, args)
+    return run_node("mission", Mission, MISSION_PARAMS, help_text("mission", __doc__, MISSION_PARAMS), args)
 
 
 if __name__ == "__main__":

@@ -22,23 +22,23 @@ from mcss_msgs.msg import CableTensions, LinkStatus, ObjectSetpoint, ObjectState
 from sensor_msgs.msg import JointState
 from std_srvs.srv import Trigger
 
-from mcss_control import conversions as cv
+from mcss_ros import conversions as cv
 from mcss_control.supervision import STATES, Supervisor, SupervisorParams
 from mcss_core.geometry import ObstacleSet
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import SUPERVISOR_PARAMS
 from mcss_core.params import dataclass_values
-from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
+from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 
 _LEVEL = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR,
           "STALE": DiagnosticStatus.STALE}
 
 
 class SupervisorNode(Node):
-    def __init__(self):
-        super().__init__("supervisor")
+    def __init__(self, overrides=()):
+        super().__init__("supervisor", parameter_overrides=list(overrides))
         v = declare_specs(self, SUPERVISOR_PARAMS)
-        self.scenario = load_world(self, v)
+        self.scenario = load_world(v)
         self.rig = self.scenario.rig
         try:
             params = SupervisorParams(**dataclass_values(SupervisorParams, v))
@@ -159,7 +159,7 @@ class SupervisorNode(Node):
 
 
 def main(args=None) -> int:
-    return run_node(SupervisorNode, __doc__, args)
+    return run_node("supervisor", SupervisorNode, SUPERVISOR_PARAMS, help_text("supervisor", __doc__, SUPERVISOR_PARAMS), args)
 
 
 if __name__ == "__main__":

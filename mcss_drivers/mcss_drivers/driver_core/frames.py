@@ -2,7 +2,7 @@
 
 The rclpy nodes in :mod:`mcss_drivers.nodes` move datagrams between a
 :class:`mcss_drivers.transport.UdpEndpoint` and the driver cores, and turn their typed results into
-messages (:mod:`mcss_drivers.conversions`); the cores work on bytes, numbers and :mod:`mcss_core`
+messages (:mod:`mcss_ros.conversions`); the cores work on bytes, numbers and :mod:`mcss_core`
 shapes, no ROS import (architecture §3, §6).
 
 Wire conventions (see :mod:`mcss_drivers.protocol`): robot k (1-based, ROS namespace ``robot_<k>``) is

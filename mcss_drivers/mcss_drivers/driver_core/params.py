@@ -5,12 +5,10 @@ themselves are :class:`mcss_core.params.ParamSpec`. Errors are :class:`DriverCon
 """
 from __future__ import annotations
 
-import dataclasses
 from typing import Any, Dict, Mapping, Tuple
 
 from mcss_core import validation as val
-from mcss_core.config import ConfigError, Scenario, load_rig, load_scenario
-from mcss_core.params import ParameterError, ParamSpec
+from mcss_core.params import WORLD_PARAMS, ParameterError, ParamSpec, load_graph_scenario
 
 from ..transport import is_loopback
 from .key import MOTION_CARD_KEY_FILE
@@ -22,9 +20,7 @@ __all__ = ["DriverConfigError", "ParamSpec", "COMMON_PARAMS", "NODE_PARAMS", "NO
 DriverConfigError = ParameterError
 
 
-COMMON_PARAMS: Tuple[ParamSpec, ...] = (
-    ParamSpec("scenario", "string", "scenario1", "shipped scenario name or a scenario file path"),
-    ParamSpec("rig", "string", "", "'' = the scenario's own rig; else a shipped rig name or a rig file path"),
+COMMON_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     ParamSpec("udp_base_port", "int", 47800, "loopback UDP port plan (mcss_core.graph.UdpPorts)", 1024, 65535 - 400),
     ParamSpec("device_host", "string", "127.0.0.1", "where the devices (fake rig or real cards) listen; loopback"),
     ParamSpec("stale_after_s", "float", 0.3, "s; a device stream older than this is stale", 0.001, 3600.0),
@@ -90,25 +86,6 @@ def check_params(node: str, values: Mapping[str, Any]) -> Dict[str, Any]:
         raise DriverConfigError(f"parameter device_host: {out['device_host']!r} is not a loopback address "
                                 f"(the drivers only speak to devices on 127.0.0.1)")
     return out
-
-
-def load_graph_scenario(scenario: str, rig: str = "") -> Scenario:
-    """The scenario named by the ``scenario`` parameter, with the rig of the ``rig`` parameter when it is
-    not empty. Raises :class:`DriverConfigError` naming the parameter."""
-    try:
-        sc = load_scenario(scenario)
-    except (ConfigError, OSError, ValueError) as exc:
-        raise DriverConfigError(f"parameter scenario: cannot load {scenario!r}: {exc}") from None
-    if rig:
-        try:
-            rig_cfg = load_rig(rig)
-        except (ConfigError, OSError, ValueError) as exc:
-            raise DriverConfigError(f"parameter rig: cannot load {rig!r}: {exc}") from None
-        try:
-            sc = dataclasses.replace(sc, rig=rig_cfg, rig_ref=rig)
-        except (ConfigError, ValueError) as exc:
-            raise DriverConfigError(f"parameter rig: {rig!r} does not fit scenario {sc.name!r}: {exc}") from None
-    return sc
 
 
 def check_robot_index(robot_index: int, n_robots: int) -> int:

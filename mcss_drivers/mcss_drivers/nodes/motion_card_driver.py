@@ -21,10 +21,10 @@ import time
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
-from mcss_drivers.conversions import joint_command_fields, joint_state_msg, link_status_msg, qos_profile
+from mcss_ros.conversions import joint_command_fields, joint_state_msg, link_status_msg, qos
 from mcss_msgs.msg import LinkStatus
 from mcss_drivers.driver_core import MotionCardDriverCore, joint_names, motion_card_key
-from mcss_drivers.nodes.common import DriverNodeBase, run_node
+from mcss_drivers.nodes.common import DriverNodeBase, run_driver
 
 NODE_NAME = "motion_card_driver"
 
@@ -32,9 +32,9 @@ NODE_NAME = "motion_card_driver"
 class MotionCardDriverNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=(), bare_section_used=()):
+    def __init__(self, overrides=()):
         Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common(bare_section_used)
+        self.setup_common()
         p = self.params
         k = self.setup_robot()
         key = motion_card_key(p["motion_card_key_file"], os.environ)  # required: no default key
@@ -45,14 +45,14 @@ class MotionCardDriverNode(DriverNodeBase, Node):
                                          key=key)
         self.names = joint_names(k)
         self.ep = self.bind(self.ports.motion_card_driver(k), peer=(p["device_host"], self.ports.motion_card(k)))
-        self.pub = self.create_publisher(JointState, "joint_states", qos_profile(f"robot_{k}/joint_states"))
+        self.pub = self.create_publisher(JointState, "joint_states", qos(f"robot_{k}/joint_states"))
         self.create_subscription(JointState, "joint_command", self._on_command,
-                                 qos_profile(f"robot_{k}/joint_command"))
+                                 qos(f"robot_{k}/joint_command"))
         self._last_reject_log = {}
         self._suppressed = {}
         self._heartbeat()
         self.create_timer(p["heartbeat_period_s"] / 4.0, self._heartbeat)
-        self.link_pub = self.create_publisher(LinkStatus, "motion_link", qos_profile(f"robot_{k}/motion_link"))
+        self.link_pub = self.create_publisher(LinkStatus, "motion_link", qos(f"robot_{k}/motion_link"))
         self.create_timer(0.25, self._publish_link)
         self.start_health_reports(f"the motion card of robot_{k}", self.core)
         self.receive_on(self.ep, self._on_datagrams)
@@ -108,7 +108,7 @@ class MotionCardDriverNode(DriverNodeBase, Node):
 
 
 def main(args=None) -> int:
-    return run_node(NODE_NAME, MotionCardDriverNode, args)
+    return run_driver(NODE_NAME, MotionCardDriverNode, args)
 
 
 if __name__ == "__main__":

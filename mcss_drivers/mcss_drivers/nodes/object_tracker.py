@@ -10,9 +10,9 @@ import sys
 
 from rclpy.node import Node
 
-from mcss_drivers.conversions import object_state_msg, qos_profile
+from mcss_ros.conversions import object_state_msg, qos
 from mcss_drivers.driver_core import ObjectTrackerCore
-from mcss_drivers.nodes.common import DriverNodeBase, run_node
+from mcss_drivers.nodes.common import DriverNodeBase, run_driver
 from mcss_msgs.msg import ObjectState
 
 NODE_NAME = "object_tracker"
@@ -21,12 +21,12 @@ NODE_NAME = "object_tracker"
 class ObjectTrackerNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=(), bare_section_used=()):
+    def __init__(self, overrides=()):
         Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common(bare_section_used)
+        self.setup_common()
         self.core = ObjectTrackerCore()
         self.ep = self.bind(self.ports.object_tracker())
-        self.pub = self.create_publisher(ObjectState, "object_state", qos_profile("object_state"))
+        self.pub = self.create_publisher(ObjectState, "object_state", qos("object_state"))
         self.start_health_reports("the object tracker", self.core)
         self.receive_on(self.ep, self._on_datagrams)
         self.announce(f"object tracker on 127.0.0.1:{self.ports.object_tracker()}")
@@ -40,7 +40,7 @@ class ObjectTrackerNode(DriverNodeBase, Node):
 
 
 def main(args=None) -> int:
-    return run_node(NODE_NAME, ObjectTrackerNode, args)
+    return run_driver(NODE_NAME, ObjectTrackerNode, args)
 
 
 if __name__ == "__main__":

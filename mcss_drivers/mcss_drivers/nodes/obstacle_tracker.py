@@ -13,9 +13,9 @@ import sys
 
 from rclpy.node import Node
 
-from mcss_drivers.conversions import obstacle_array_msg, qos_profile
+from mcss_ros.conversions import obstacle_array, qos
 from mcss_drivers.driver_core import ObstacleTrackerCore, static_obstacle_entries
-from mcss_drivers.nodes.common import DriverNodeBase, run_node
+from mcss_drivers.nodes.common import DriverNodeBase, run_driver
 from mcss_msgs.msg import ObstacleArray
 
 NODE_NAME = "obstacle_tracker"
@@ -25,15 +25,15 @@ _ZERO = (0.0, 0.0, 0.0)
 class ObstacleTrackerNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=(), bare_section_used=()):
+    def __init__(self, overrides=()):
         Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common(bare_section_used)
+        self.setup_common()
         p = self.params
         self.core = ObstacleTrackerCore([d.id for d in self.scenario.dynamic_obstacles])
         self.statics = static_obstacle_entries(self.scenario)
         self.ep = self.bind(self.ports.obstacle_tracker())
-        self.pub = self.create_publisher(ObstacleArray, "obstacles", qos_profile("obstacles"))
-        self.static_pub = self.create_publisher(ObstacleArray, "static_obstacles", qos_profile("static_obstacles"))
+        self.pub = self.create_publisher(ObstacleArray, "obstacles", qos("obstacles"))
+        self.static_pub = self.create_publisher(ObstacleArray, "static_obstacles", qos("static_obstacles"))
         self._publish_statics()
         self.create_timer(p["static_period_s"], self._publish_statics)
         self.start_health_reports("the obstacle tracker", self.core)
@@ -42,7 +42,7 @@ class ObstacleTrackerNode(DriverNodeBase, Node):
                       f"{self.scenario.name}: {len(self.statics)} static, dynamic {list(self.core.dynamic_ids)}")
 
     def _publish_statics(self) -> None:
-        self.static_pub.publish(obstacle_array_msg(((i, s, _ZERO) for i, s in self.statics), True,
+        self.static_pub.publish(obstacle_array(((i, s, _ZERO) for i, s in self.statics), True,
                                                    self.get_clock().now()))
 
     def _on_datagrams(self, datagrams, now: float) -> None:  # receive thread
@@ -50,12 +50,12 @@ class ObstacleTrackerNode(DriverNodeBase, Node):
             with self.lock:
                 tracked = self.core.receive(dg.data, now)
             if tracked is not None:
-                self.pub.publish(obstacle_array_msg(((t.obstacle_id, t.shape, t.velocity_mps) for t in tracked),
+                self.pub.publish(obstacle_array(((t.obstacle_id, t.shape, t.velocity_mps) for t in tracked),
                                                     False, self.get_clock().now()))
 
 
 def main(args=None) -> int:
-    return run_node(NODE_NAME, ObstacleTrackerNode, args)
+    return run_driver(NODE_NAME, ObstacleTrackerNode, args)
 
 
 if __name__ == "__main__":

@@ -14,9 +14,9 @@ import sys
 
 from rclpy.node import Node
 
-from mcss_drivers.conversions import cable_tensions_msg, qos_profile
+from mcss_ros.conversions import cable_tensions_msg, qos
 from mcss_drivers.driver_core import TensionAggregator, TensionDriverCore
-from mcss_drivers.nodes.common import DriverNodeBase, run_node
+from mcss_drivers.nodes.common import DriverNodeBase, run_driver
 from mcss_msgs.msg import CableTensions
 
 NODE_NAME = "tension_sensor_driver"
@@ -35,15 +35,15 @@ def _join(ns: str, name: str) -> str:
 class TensionSensorDriverNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=(), bare_section_used=()):
+    def __init__(self, overrides=()):
         Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common(bare_section_used)
+        self.setup_common()
         p = self.params
         k = self.setup_robot()
         self.limits_n = tuple(self.rig.tension_limits_n)
         self.core = TensionDriverCore(k)
         self.ep = self.bind(self.ports.tension_sensor_driver(k))
-        self.pub = self.create_publisher(CableTensions, "cable_tension", qos_profile(f"robot_{k}/cable_tension"))
+        self.pub = self.create_publisher(CableTensions, "cable_tension", qos(f"robot_{k}/cable_tension"))
         self.aggregator = None
         self.bad_messages = 0
         agg = ""
@@ -54,8 +54,8 @@ class TensionSensorDriverNode(DriverNodeBase, Node):
             for j in range(2, n + 1):
                 self.create_subscription(CableTensions, _join(parent, f"robot_{j}/cable_tension"),
                                          lambda msg, j=j: self._on_cable(j, msg),
-                                         qos_profile(f"robot_{j}/cable_tension"))
-            self.agg_pub = self.create_publisher(CableTensions, _join(parent, "tensions"), qos_profile("tensions"))
+                                         qos(f"robot_{j}/cable_tension"))
+            self.agg_pub = self.create_publisher(CableTensions, _join(parent, "tensions"), qos("tensions"))
             self.every(1.0 / p["aggregate_rate_hz"], self._publish_aggregate)
             agg = f"; aggregating {n} cables into {_join(parent, 'tensions')} at {p['aggregate_rate_hz']} Hz"
         self.start_health_reports(f"the tension sensor of robot_{k}", self.core)
@@ -92,7 +92,7 @@ class TensionSensorDriverNode(DriverNodeBase, Node):
 
 
 def main(args=None) -> int:
-    return run_node(NODE_NAME, TensionSensorDriverNode, args)
+    return run_driver(NODE_NAME, TensionSensorDriverNode, args)
 
 
 if __name__ == "__main__":

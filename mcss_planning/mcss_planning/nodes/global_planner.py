@@ -31,17 +31,17 @@ from nav_msgs.msg import Path
 
 from mcss_core.errors import ErrorCode, McssError
 from mcss_core.stability import stability_map_for_rig
-from mcss_planning import conversions as cv
+from mcss_ros import conversions as cv
 from mcss_planning.node_params import GLOBAL_PLANNER_PARAMS
-from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
+from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 from mcss_planning.planners import GLOBAL_ALGORITHMS, PlanRequest, plan_global
 
 
 class GlobalPlanner(Node):
-    def __init__(self):
-        super().__init__("global_planner")
+    def __init__(self, overrides=()):
+        super().__init__("global_planner", parameter_overrides=list(overrides))
         v = declare_specs(self, GLOBAL_PLANNER_PARAMS)
-        self.scenario = load_world(self, v)
+        self.scenario = load_world(v)
         self.default_planner = v["planner_id"]
         if self.default_planner not in GLOBAL_ALGORITHMS:
             raise StartupError(f"parameter planner_id: {self.default_planner!r} is not one of "
@@ -170,7 +170,7 @@ class GlobalPlanner(Node):
 
 
 def main(args=None) -> int:
-    return run_node(GlobalPlanner, __doc__, args, multithreaded=True)
+    return run_node("global_planner", GlobalPlanner, GLOBAL_PLANNER_PARAMS, help_text("global_planner", __doc__, GLOBAL_PLANNER_PARAMS), args, multithreaded=True)
 
 
 if __name__ == "__main__":

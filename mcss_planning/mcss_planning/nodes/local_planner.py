@@ -37,12 +37,13 @@ from mcss_msgs.msg import LocalPlannerDecision, ObjectSetpoint, ObjectState, Obs
 from nav_msgs.msg import Path
 
 from mcss_core.geometry import ObstacleSet, inflated, point_distances
-from mcss_planning import conversions as cv
+from mcss_ros import conversions as cv
+from mcss_planning.conversions import predicted_from_msg
 from mcss_planning.executor import PathFollower
 from mcss_planning.idwa import MODE_AVOID, MODE_REJOIN, MODE_TRACK, GlobalPath, IdwaParams, LocalWorld
 from mcss_core.params import dataclass_values
 from mcss_planning.node_params import LOCAL_PLANNER_MODES, LOCAL_PLANNER_PARAMS
-from mcss_planning.nodes.common import StartupError, declare_specs, guarded, load_world, run_node
+from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 from mcss_planning.tracking import PredictedObstacles
 
 _MODE_CODE = {MODE_TRACK: ObjectSetpoint.MODE_TRACK, MODE_AVOID: ObjectSetpoint.MODE_AVOID,
@@ -51,10 +52,10 @@ _HOLD_STATES = (SystemStatus.STATE_HOLDING, SystemStatus.STATE_FAULT)
 
 
 class LocalPlanner(Node):
-    def __init__(self):
-        super().__init__("local_planner")
+    def __init__(self, overrides=()):
+        super().__init__("local_planner", parameter_overrides=list(overrides))
         v = declare_specs(self, LOCAL_PLANNER_PARAMS)
-        self.scenario = load_world(self, v)
+        self.scenario = load_world(v)
         self.start_tolerance = v["start_tolerance_m"]
         self.mode = v["mode"]
         self.moving_margin = v["moving_obstacle_margin_m"]
@@ -168,7 +169,7 @@ class LocalPlanner(Node):
     def _predicted(self) -> PredictedObstacles:
         if self.last_obstacles is None or self.mode == "track_only":
             return PredictedObstacles.empty()
-        pred = cv.predicted_from_msg(self.last_obstacles, self.t0_s)
+        pred = predicted_from_msg(self.last_obstacles, self.t0_s)
         if pred.n_obstacles == 0:
             return pred
         if self.moving_margin > 0.0:
@@ -264,7 +265,7 @@ class LocalPlanner(Node):
 
 
 def main(args=None) -> int:
-    return run_node(LocalPlanner, __doc__, args)
+    return run_node("local_planner", LocalPlanner, LOCAL_PLANNER_PARAMS, help_text("local_planner", __doc__, LOCAL_PLANNER_PARAMS), args)
 
 
 if __name__ == "__main__":
