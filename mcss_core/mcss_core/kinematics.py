@@ -28,6 +28,8 @@ from typing import Optional
 
 import numpy as np
 
+from . import validation
+
 BRANCH_NAMES = ("front_elbow_up", "front_elbow_down", "back_elbow_up", "back_elbow_down")
 DEFAULT_BRANCH = 0  # spec §2.2 [DESIGN CHOICE]: front φ1 branch, elbow-up
 TWO_PI = 2.0 * np.pi
@@ -36,24 +38,16 @@ _SHELL_TOL = 1e-9  # relative tolerance on the reach shell (rounding of FK∘IK)
 _AXIS_TOL = 1e-12  # |r| below this (m): target on the joint-1 axis, φ1 undefined
 
 
-def _as_float_array(value, name: str) -> np.ndarray:
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name}: expected a numeric array, got {type(value).__name__}") from exc
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name}: contains non-finite values")
-    return arr
-
-
 def _check_last(arr: np.ndarray, name: str, size: int = 3) -> None:
     if arr.ndim < 1 or arr.shape[-1] != size:
         raise ValueError(f"{name}: expected shape (..., {size}), got {arr.shape}")
 
 
-def _validate_robot_arrays(bases, links, joint_limits=None):
-    bases = _as_float_array(bases, "bases")
-    links = _as_float_array(links, "links")
+def validate_robot_arrays(bases, links, joint_limits=None):
+    """Checked float copies (bases, links, joint_limits or None) of the team arrays of the module
+    docstring: bases/links (n,3) or (3,), a2 and a3 > 0; joint limits (n,3,2) or (3,2) with lo <= hi."""
+    bases = validation.array(bases, "bases")
+    links = validation.array(links, "links")
     _check_last(bases, "bases")
     _check_last(links, "links")
     if bases.ndim > 2 or links.ndim > 2:
@@ -62,7 +56,7 @@ def _validate_robot_arrays(bases, links, joint_limits=None):
         raise ValueError("links: a2 and a3 must be positive")
     limits = None
     if joint_limits is not None:
-        limits = _as_float_array(joint_limits, "joint_limits")
+        limits = validation.array(joint_limits, "joint_limits")
         if limits.ndim not in (2, 3) or limits.shape[-2:] != (3, 2):
             raise ValueError(f"joint_limits: expected (n,3,2) or (3,2), got {limits.shape}")
         if np.any(limits[..., 0] > limits[..., 1]):
@@ -92,9 +86,9 @@ def forward_kinematics(joints, bases, links) -> np.ndarray:
 
     Returns (..., n, 3) or (..., 3) in the world frame (bases broadcast against the joint batch).
     """
-    q = _as_float_array(joints, "joints")
+    q = validation.array(joints, "joints")
     _check_last(q, "joints")
-    bases, links, _ = _validate_robot_arrays(bases, links)
+    bases, links, _ = validate_robot_arrays(bases, links)
     a1, a2, a3 = links[..., 0], links[..., 1], links[..., 2]
     p1, p2, p3 = q[..., 0], q[..., 1], q[..., 2]
     r = a2 * np.cos(p2) + a3 * np.cos(p2 + p3)
@@ -132,16 +126,16 @@ def inverse_kinematics(points, bases, links, joint_limits=None, phi1_ref=None) -
     phi1_ref: (..., n) or broadcastable; φ1 used when the target lies on the joint-1 axis
         (singular case), e.g. the previous sample's φ1. Default 0.
     """
-    p = _as_float_array(points, "points")
+    p = validation.array(points, "points")
     _check_last(p, "points")
-    bases, links, limits = _validate_robot_arrays(bases, links, joint_limits)
+    bases, links, limits = validate_robot_arrays(bases, links, joint_limits)
     a1, a2, a3 = links[..., 0], links[..., 1], links[..., 2]
     rel = p - bases
     x, y = rel[..., 0], rel[..., 1]
     s = rel[..., 2] - a1
     r = np.hypot(x, y)
     on_axis = r < _AXIS_TOL
-    ref = np.zeros_like(r) if phi1_ref is None else np.broadcast_to(_as_float_array(phi1_ref, "phi1_ref"), r.shape)
+    ref = np.zeros_like(r) if phi1_ref is None else np.broadcast_to(validation.array(phi1_ref, "phi1_ref"), r.shape)
     phi1 = np.where(on_axis, ref, np.arctan2(y, x))
     rho2 = r * r + s * s
     rho = np.sqrt(rho2)
@@ -172,11 +166,10 @@ def inverse_kinematics(points, bases, links, joint_limits=None, phi1_ref=None) -
 def reachable(points, bases, links, joint_limits=None, margin: float = 0.0) -> np.ndarray:
     """True where some IK branch exists (spec §2.2): inside the reach shell shrunk by the relative
     margin m_r, |a2−a3|(1+m_r) ≤ ‖p − shoulder‖ ≤ (a2+a3)(1−m_r), and (if given) within joint limits."""
-    if not (0.0 <= margin < 1.0):
-        raise ValueError(f"margin: must be in [0, 1), got {margin}")
-    p = _as_float_array(points, "points")
+    margin = validation.number(margin, "margin", ge=0.0, lt=1.0)
+    p = validation.array(points, "points")
     _check_last(p, "points")
-    bases, links, limits = _validate_robot_arrays(bases, links, joint_limits)
+    bases, links, limits = validate_robot_arrays(bases, links, joint_limits)
     shoulders = bases + np.stack([np.zeros_like(links[..., 0]), np.zeros_like(links[..., 0]), links[..., 0]], -1)
     rho = np.linalg.norm(p - shoulders, axis=-1)
     a2, a3 = links[..., 1], links[..., 2]
@@ -218,12 +211,11 @@ def choose_branches(ik: IKResult, joint_limits=None, initial_joints_rad=None,
     valid = np.asarray(ik.valid, dtype=bool)
     if q_all.ndim < 3 or q_all.shape[-2:] != (4, 3):
         raise ValueError(f"ik.joints_rad: expected (N, ..., 4, 3), got {q_all.shape}")
-    if not 0 <= default_branch < 4:
-        raise ValueError(f"default_branch: must be 0..3, got {default_branch}")
+    default_branch = validation.integer(default_branch, "default_branch", ge=0, le=3)
     if joint_limits is None:
         continuous = np.ones(3, dtype=bool)
     else:
-        lim = _as_float_array(joint_limits, "joint_limits")
+        lim = validation.array(joint_limits, "joint_limits")
         continuous = (lim[..., 1] - lim[..., 0]) >= TWO_PI - 1e-9
         continuous = continuous[..., None, :]  # broadcast over branches
     n_samples = q_all.shape[0]
@@ -231,7 +223,7 @@ def choose_branches(ik: IKResult, joint_limits=None, initial_joints_rad=None,
     out_q = np.full((n_samples,) + rest + (3,), np.nan)
     out_b = np.full((n_samples,) + rest, -1, dtype=int)
     prev = None if initial_joints_rad is None else np.broadcast_to(
-        _as_float_array(initial_joints_rad, "initial_joints_rad"), rest + (3,))
+        validation.array(initial_joints_rad, "initial_joints_rad"), rest + (3,))
     have_prev = np.zeros(rest, dtype=bool) if prev is None else np.ones(rest, dtype=bool)
     prev = np.zeros(rest + (3,)) if prev is None else prev.copy()
     order_penalty = np.array([0.0, 1.0, 2.0, 3.0])
@@ -257,7 +249,7 @@ def joint_trajectory(points, bases, links, joint_limits=None, initial_joints_rad
 
     The singular case (target on the joint-1 axis) keeps the previous sample's φ1.
     """
-    p = _as_float_array(points, "points")
+    p = validation.array(points, "points")
     if p.ndim < 2:
         raise ValueError(f"points: expected (N, ..., 3), got {p.shape}")
     # first pass for the φ1 references on axis-singular samples
@@ -275,7 +267,7 @@ def joint_trajectory(points, bases, links, joint_limits=None, initial_joints_rad
     return choose_branches(ik, joint_limits, initial_joints_rad)
 
 
-def _rig_arrays(rig):
+def rig_arrays(rig):
     """bases (n,3), links (n,3), joint limits (n,3,2) from a RigConfig-like object (duck-typed)."""
     try:
         return (np.asarray(rig.bases_m, float), np.asarray(rig.links_m, float),
@@ -286,17 +278,17 @@ def _rig_arrays(rig):
 
 def forward_kinematics_rig(rig, joints) -> np.ndarray:
     """`forward_kinematics` with the rig's bases and links; joints (..., n, 3)."""
-    bases, links, _ = _rig_arrays(rig)
+    bases, links, _ = rig_arrays(rig)
     return forward_kinematics(joints, bases, links)
 
 
 def inverse_kinematics_rig(rig, points, phi1_ref=None) -> IKResult:
     """`inverse_kinematics` with the rig's bases, links and joint limits; points (..., n, 3)."""
-    bases, links, limits = _rig_arrays(rig)
+    bases, links, limits = rig_arrays(rig)
     return inverse_kinematics(points, bases, links, limits, phi1_ref)
 
 
 def reachable_rig(rig, points, margin: float = 0.0) -> np.ndarray:
     """`reachable` with the rig's arrays (joint limits enforced); points (..., n, 3)."""
-    bases, links, limits = _rig_arrays(rig)
+    bases, links, limits = rig_arrays(rig)
     return reachable(points, bases, links, limits, margin)

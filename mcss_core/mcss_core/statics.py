@@ -561,7 +561,7 @@ def make_anchor_problem(bases_m, links_m, joint_limits_rad, cable_length_m, mass
                         min_separation_m=1.0, reach_margin=0.02, beta_min_rad=np.radians(1.0),
                         enforce_joint_limits=True) -> AnchorProblem:
     """Validated `AnchorProblem` from plain arrays."""
-    bases, links, limits = kin._validate_robot_arrays(bases_m, links_m, joint_limits_rad)
+    bases, links, limits = kin.validate_robot_arrays(bases_m, links_m, joint_limits_rad)
     if bases.ndim != 2 or links.shape != bases.shape:
         raise ValueError(f"bases_m/links_m: expected matching (n,3), got {bases.shape} and {links.shape}")
     n = bases.shape[0]
@@ -591,7 +591,7 @@ def anchor_problem_from_rig(rig, **overrides) -> AnchorProblem:
     cable.length_m, object.mass_kg, object.attachment_offsets_m(n), tension_limits_n, gravity_mps2,
     min_robot_separation_m). Only the lumped attachment is supported (spec §2.5)."""
     try:
-        bases, links, limits = kin._rig_arrays(rig)
+        bases, links, limits = kin.rig_arrays(rig)
         offs = np.asarray(rig.object.attachment_offsets_m(rig.n_robots), float)
         kw = dict(cable_length_m=rig.cable.length_m, mass_kg=rig.object.mass_kg,
                   tension_limits_n=tuple(rig.tension_limits_n), gravity_mps2=rig.gravity_mps2,
