@@ -25,13 +25,13 @@ from mcss_core.geometry import (
     ObstacleSet,
     Shape,
     Sphere,
-    _check_mode,
     bounding_radius,
     body_distances,
+    check_mode,
     min_segment_distances,
     point_distances,
 )
-from mcss_core.validation import non_negative as _nonneg
+from mcss_core import validation
 
 _OBJECT_SHAPES = ("cylinder", "sphere")
 
@@ -54,16 +54,12 @@ class SystemGeometry:
     safety_margin_m: float = 0.05
 
     def __post_init__(self):
-        if self.object_shape not in _OBJECT_SHAPES:
-            raise ValueError(f"object_shape: expected one of {_OBJECT_SHAPES}, got {self.object_shape!r}")
-        if not (np.isfinite(float(self.object_radius_m)) and float(self.object_radius_m) > 0.0):
-            raise ValueError(f"object_radius_m: expected a positive finite number, got {self.object_radius_m!r}")
-        if self.object_shape == "cylinder" and not (
-                np.isfinite(float(self.object_height_m)) and float(self.object_height_m) > 0.0):
-            raise ValueError(f"object_height_m: expected a positive finite number, got {self.object_height_m!r}")
+        validation.one_of(self.object_shape, "object_shape", _OBJECT_SHAPES)
+        object.__setattr__(self, "object_radius_m", validation.positive(self.object_radius_m, "object_radius_m"))
+        if self.object_shape == "cylinder":
+            validation.positive(self.object_height_m, "object_height_m")
         for name in ("cable_radius_m", "robot_end_radius_m", "safety_margin_m"):
-            object.__setattr__(self, name, _nonneg(getattr(self, name), name))
-        object.__setattr__(self, "object_radius_m", float(self.object_radius_m))
+            object.__setattr__(self, name, validation.non_negative(getattr(self, name), name))
         object.__setattr__(self, "object_height_m", float(self.object_height_m))
 
     @classmethod
@@ -96,7 +92,7 @@ class SystemGeometry:
 
         In exact mode the payload's own size is inside its shape–shape distance, so its D_C is s_th.
         """
-        _check_mode(mode)
+        check_mode(mode)
         s = self.safety_margin_m
         obj = (self.object_bounding_radius_m + s) if mode == "paper" else s
         return {"object": obj, "cable": self.cable_radius_m + s, "end": self.robot_end_radius_m + s}
@@ -136,15 +132,6 @@ class ClearanceResult:
         return np.maximum(0.0, -self.end_clearance_m)
 
 
-def _as_array(x, shape_desc: str, field: str, ndim: int) -> np.ndarray:
-    a = np.asarray(x, dtype=float)
-    if a.ndim != ndim or a.shape[-1] != 3:
-        raise ValueError(f"{field}: expected shape {shape_desc}, got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise ValueError(f"{field}: contains non-finite values")
-    return a
-
-
 def _min_and_index(d: np.ndarray):
     if d.shape[-1] == 0:
         return np.full(d.shape[:-1], np.inf), np.full(d.shape[:-1], -1, dtype=np.int64)
@@ -174,14 +161,14 @@ def system_clearances(object_positions, ends, attachments, obstacles: ObstacleSe
     Each clearance is min over obstacles of (distance − element size − s_th); in paper mode this is
     D_CG − D_C − D_G with D_C = payload bounding size + s_th, r_c + s_th, r_e + s_th.
     """
-    _check_mode(mode)
+    check_mode(mode)
     if not isinstance(geometry, SystemGeometry):
         raise ValueError(f"geometry: expected a SystemGeometry, got {type(geometry).__name__}")
     if not isinstance(obstacles, ObstacleSet):
         raise ValueError(f"obstacles: expected an ObstacleSet, got {type(obstacles).__name__}")
-    h = _as_array(object_positions, "(N, 3)", "object_positions", 2)
-    p = _as_array(ends, "(N, n, 3)", "ends", 3)
-    b = _as_array(attachments, "(N, n, 3)", "attachments", 3)
+    h = validation.array(object_positions, "object_positions", (None, 3))
+    p = validation.array(ends, "ends", (None, None, 3))
+    b = validation.array(attachments, "attachments", (None, None, 3))
     n_cfg = h.shape[0]
     if p.shape[0] != n_cfg:
         raise ValueError(f"ends: expected {n_cfg} configurations (as object_positions), got {p.shape[0]}")
@@ -260,7 +247,7 @@ def dynamic_clearances(times_s, object_positions, ends, attachments, dynamic_obs
 # ---------------------------------------------------------------------------------------------------
 
 def _pairwise(ends) -> np.ndarray:
-    p = _as_array(ends, "(N, n, 3)", "ends", 3)
+    p = validation.array(ends, "ends", (None, None, 3))
     n = p.shape[1]
     k, l = np.triu_indices(n, 1)
     diff = p[:, k, :] - p[:, l, :]
@@ -281,7 +268,7 @@ def spatial_coordination_hinge(ends, d_safe_m: float) -> np.ndarray:
     Eq. 21 (spec §8.4, linear hinge [RECONSTRUCTED, medium]): C_S is the sum of this over the
     time-synchronous samples u, see :func:`spatial_coordination_cost`.
     """
-    d_safe = _nonneg(d_safe_m, "d_safe_m")
+    d_safe = validation.non_negative(d_safe_m, "d_safe_m")
     return np.sum(np.maximum(0.0, d_safe - _pairwise(ends)), axis=1)
 
 

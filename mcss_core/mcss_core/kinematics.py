@@ -24,7 +24,6 @@ one robot (then bases/links are (3,) or broadcastable).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Optional
 
 import numpy as np
 
