@@ -36,6 +36,7 @@ import numpy as np
 from scipy import ndimage
 
 from . import statics as st
+from . import validation
 
 DEFAULT_PHI_REF_RAD = np.radians(30.0)
 DEFAULT_SPACING_M = 0.25  # spec §2.5 [DESIGN CHOICE]
@@ -44,12 +45,8 @@ MAP_FORMAT_VERSION = "mcss-stability-map-1"
 _TOL_N = 1e-6
 
 
-def _arr(value, name):
-    return st._arr(value, name)
-
-
 def _weights(pair, name):
-    w = _arr(pair, name)
+    w = validation.array(pair, name)
     if w.shape != (2,) or np.any(w < 0) or abs(w.sum() - 1.0) > 1e-9:
         raise ValueError(f"{name}: expected two non-negative weights summing to 1, got {pair!r}")
     return float(w[0]), float(w[1])
@@ -72,8 +69,8 @@ def signed_distance_to_hull(point_xy, vertices_xy) -> np.ndarray:
     vertices (…, n, 2), n ≥ 3, batched. Hull edges are found by testing, for every ordered pair (i, j),
     whether all vertices lie left of i→j (so vertices need not be ordered or in convex position).
     Degenerate (collinear) vertex sets give a non-positive distance everywhere."""
-    p = _arr(point_xy, "point_xy")
-    V = _arr(vertices_xy, "vertices_xy")
+    p = validation.array(point_xy, "point_xy")
+    V = validation.array(vertices_xy, "vertices_xy")
     if V.ndim < 2 or V.shape[-1] != 2 or V.shape[-2] < 3:
         raise ValueError(f"vertices_xy: expected (..., n>=3, 2), got {V.shape}")
     n = V.shape[-2]
@@ -100,7 +97,7 @@ def cone_margin_rad(directions) -> np.ndarray:
     """φ_m (spec §5.5): the smallest face angle asin(n_ij·ẑ) of the cone spanned by the unit cable
     directions (…, n, 3), face normals oriented toward the remaining cables; negative when the vertical is
     outside the cone. n = 2: the wedge's edge normals inside the cable plane. −inf for a degenerate cone."""
-    u = _arr(directions, "directions")
+    u = validation.array(directions, "directions")
     if u.ndim < 2 or u.shape[-1] != 3 or u.shape[-2] < 2:
         raise ValueError(f"directions: expected (..., n>=2, 3), got {u.shape}")
     n = u.shape[-2]
@@ -143,9 +140,9 @@ def stability_factor(position_m, ends_m, tensions_n, tension_limits_n, attachmen
     attachment_m (…, 3) the lumped attachment A where the cables act (default H); feasible (…) an
     optional external feasibility flag (e.g. `AnchorPlacement.feasible`).
     """
-    H = _arr(position_m, "position_m")
-    P = _arr(ends_m, "ends_m")
-    T = _arr(tensions_n, "tensions_n")
+    H = validation.array(position_m, "position_m")
+    P = validation.array(ends_m, "ends_m")
+    T = validation.array(tensions_n, "tensions_n")
     if H.shape[-1:] != (3,):
         raise ValueError(f"position_m: expected (..., 3), got {H.shape}")
     if P.ndim < 2 or P.shape[-1] != 3:
@@ -155,12 +152,12 @@ def stability_factor(position_m, ends_m, tensions_n, tension_limits_n, attachmen
         raise ValueError("ends_m: need at least 2 robots")
     if T.shape[-1:] != (n,):
         raise ValueError(f"tensions_n: expected (..., {n}), got {T.shape}")
-    tmin, tmax = st._limits(tension_limits_n)
+    tmin, tmax = st.tension_limits(tension_limits_n)
     m1, m2 = _weights(mu, "mu")
     n1, n2 = _weights(nu, "nu")
     if not phi_ref_rad > 0:
         raise ValueError(f"phi_ref_rad: must be positive, got {phi_ref_rad}")
-    A = H if attachment_m is None else _arr(attachment_m, "attachment_m")
+    A = H if attachment_m is None else validation.array(attachment_m, "attachment_m")
     batch = np.broadcast_shapes(H.shape[:-1], P.shape[:-2], T.shape[:-1], A.shape[:-1])
     H = np.broadcast_to(H, batch + (3,))
     P = np.broadcast_to(P, batch + (n, 3))
@@ -263,7 +260,7 @@ class StabilityMap:
     def evaluate(self, points_m, strict: bool = False) -> np.ndarray:
         """Trilinear interpolation of S_c at points (…, 3), vectorised; 0 outside the grid. With `strict`,
         0 wherever any of the 8 surrounding grid points is infeasible."""
-        p = _arr(points_m, "points_m")
+        p = validation.array(points_m, "points_m")
         if p.shape[-1:] != (3,):
             raise ValueError(f"points_m: expected (..., 3), got {p.shape}")
         shape = np.array(self.sc.shape)
@@ -299,7 +296,7 @@ class StabilityMap:
 
     def nearest_ends(self, points_m) -> np.ndarray:
         """Ends (…, n, 3) stored at the nearest grid point (NaN where none), e.g. as a warm start."""
-        p = _arr(points_m, "points_m")
+        p = validation.array(points_m, "points_m")
         idx = np.clip(np.rint((p - self.origin_m) / self.spacing_m).astype(int), 0, np.array(self.sc.shape) - 1)
         return self.ends_m[idx[..., 0], idx[..., 1], idx[..., 2]]
 
@@ -307,7 +304,7 @@ class StabilityMap:
         """Approximate robot ends (…, n, 3) for object positions: the ends stored at the nearest grid point,
         moved by the offset from that grid point (cable directions and lengths kept). NaN where the grid
         point has no anchor solution. Planners use it to see cables before the coordination stage."""
-        p = _arr(points_m, "points_m")
+        p = validation.array(points_m, "points_m")
         idx = np.clip(np.rint((p - self.origin_m) / self.spacing_m).astype(int), 0, np.array(self.sc.shape) - 1)
         grid = self.origin_m + self.spacing_m * idx
         return self.ends_m[idx[..., 0], idx[..., 1], idx[..., 2]] + (p - grid)[..., None, :]
@@ -350,8 +347,8 @@ def build_stability_map(problem: "st.AnchorProblem", workspace_min_m, workspace_
     cache_dir: directory of the npz cache (default `default_cache_dir()`); use_cache=False rebuilds and
     does not write.
     """
-    wmin = _arr(workspace_min_m, "workspace_min_m")
-    wmax = _arr(workspace_max_m, "workspace_max_m")
+    wmin = validation.array(workspace_min_m, "workspace_min_m")
+    wmax = validation.array(workspace_max_m, "workspace_max_m")
     if wmin.shape != (3,) or wmax.shape != (3,) or np.any(wmax < wmin):
         raise ValueError("workspace_min_m/workspace_max_m: expected two 3-vectors with min ≤ max")
     spacing = float(spacing_m)

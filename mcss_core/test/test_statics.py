@@ -6,6 +6,7 @@ from hypothesis import strategies as hs
 
 from mcss_core import kinematics as kin
 from mcss_core import statics as st
+from mcss_core.statics import anchor_model, anchor_solver, lumped
 
 S3 = np.sqrt(3.0)
 BASES = np.array([[0.0, 5.0, 0.0], [-2.5 * S3, -2.5, 0.0], [2.5 * S3, -2.5, 0.0]])  # spec §1.2
@@ -172,7 +173,7 @@ def test_least_variance_is_equal_for_symmetric_n4_and_bounds_active_case():
     # asymmetric geometry where the unbounded least-variance solution violates T_min: bounded QP instead
     P = ends_from_angles(A, np.radians([90, 100, 200, 330]), np.radians([30, 80, 40, 40]))
     U = np.swapaxes(st.cable_directions(A[None, :], P)[0], -1, -2)
-    T_unb, *_ = st._least_variance_unbounded(U[None], np.array([[0, 0, W]]))
+    T_unb, *_ = lumped.least_variance_unbounded(U[None], np.array([[0, 0, W]]))
     r = st.tensions(P, A[None, :], MASS, TLIM)
     if np.min(T_unb) < TLIM[0]:
         assert r.feasible and np.min(r.tensions_n) >= TLIM[0] - 1e-9 and r.residual_n < 1e-9
@@ -378,12 +379,12 @@ def test_analytic_jacobians_match_finite_differences():
         A = rng.uniform([-2, -2, 1], [2, 2, 4], (M, 3))
         acc = rng.normal(size=(M, 3)) * (n != 2)
         f = np.ascontiguousarray(st.load_vector(MASS, acc, G, (M,)))
-        x = st._default_x0(prob, A) + rng.normal(size=(M, st._n_vars(n))) * 0.2
-        pf = st._psi_fix(prob, f, x)
-        P0, _, _, _ = st._ends_from_x(prob, x, A, pf)
-        ctx = st._Ctx(A, f, P0 + 0.1, st._best_branch(prob, P0), pf, x + 0.1, 1e-3)
-        _, _, Jr, Jg = st._eval(prob, x, ctx, 0.1, jac=True)
-        Jr2, Jg2 = st._jacobians_fd(prob, x, ctx, 0.1)
+        x = anchor_solver.default_x0(prob, A) + rng.normal(size=(M, anchor_model.n_vars(n))) * 0.2
+        pf = anchor_solver.plane_azimuth(prob, f, x)
+        P0, _, _, _ = anchor_model.ends_from_x(prob, x, A, pf)
+        ctx = anchor_model.SampleContext(A, f, P0 + 0.1, anchor_model.best_branch(prob, P0), pf, x + 0.1, 1e-3)
+        _, _, Jr, Jg = anchor_model.evaluate(prob, x, ctx, 0.1, jac=True)
+        Jr2, Jg2 = anchor_model.jacobians_fd(prob, x, ctx, 0.1)
         assert np.abs(Jr - Jr2).max() < 1e-5 * max(1.0, np.abs(Jr2).max())
         assert np.abs(Jg - Jg2).max() < 1e-5 * max(1.0, np.abs(Jg2).max())
 
