@@ -35,7 +35,6 @@ from __future__ import annotations
 import argparse
 import heapq
 import math
-import numbers
 import os
 import sys
 import time
@@ -45,6 +44,7 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from mcss_core import validation
 from mcss_core.config import (ConfigError, DynamicObstacle, Scenario, Workspace, dump_scenario_text,
                               load_rig, save_scenario)
 from mcss_core.geometry import Cuboid, Cylinder, ObstacleSet, Shape, Sphere, bounding_radius, point_distances
@@ -251,27 +251,8 @@ class GeneratedLayout:
     parameters: Dict[str, Any]
 
 
-def _check_int(value, name: str, lo: int) -> int:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral) or int(value) < lo:
-        raise ValueError(f"{name}: expected an integer >= {lo}, got {value!r}")
-    return int(value)
-
-
-def _check_float(value, name: str, *, gt: Optional[float] = None, ge: Optional[float] = None) -> float:
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise ValueError(f"{name}: expected a finite number, got {value!r}")
-    x = float(value)
-    if gt is not None and not x > gt:
-        raise ValueError(f"{name}: must be > {gt:g}, got {x!r}")
-    if ge is not None and not x >= ge:
-        raise ValueError(f"{name}: must be >= {ge:g}, got {x!r}")
-    return x
-
-
 def _check_point(value, name: str, workspace: Workspace) -> np.ndarray:
-    p = np.asarray(value, dtype=float)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
-        raise ValueError(f"{name}: expected 3 finite numbers, got {value!r}")
+    p = validation.vector3(value, name)
     if not bool(workspace.contains(p)):
         raise ValueError(f"{name}: {p.tolist()} lies outside the workspace {workspace.min_m}..{workspace.max_m}")
     return p
@@ -334,24 +315,24 @@ def generate_layout(seed: int, n: int, start, goal, workspace: Workspace, object
     comes within the safety margin of an obstacle (exact geometry). Without it the payload can be clear at
     the start while a cable runs through an obstacle, and no motion can then start collision-free.
     """
-    seed = _check_int(seed, "seed", 0)
-    n = _check_int(n, "n", 1)
+    seed = validation.integer(seed, "seed", ge=0)
+    n = validation.integer(n, "n", ge=1)
     if not isinstance(workspace, Workspace):
         raise ValueError(f"workspace: expected a Workspace, got {type(workspace).__name__}")
     qs = _check_point(start, "start", workspace)
     qe = _check_point(goal, "goal", workspace)
-    dc = _check_float(object_clearance_m, "object_clearance_m", ge=0.0)
-    gap = _check_float(gap_m, "gap_m", ge=0.0)
-    min_block = _check_int(min_block, "min_block", 0)
+    dc = validation.number(object_clearance_m, "object_clearance_m", ge=0.0)
+    gap = validation.number(gap_m, "gap_m", ge=0.0)
+    min_block = validation.integer(min_block, "min_block", ge=0)
     if min_block > min(_FIRST_K, n):
         raise ValueError(f"min_block: {min_block} can never be met by the first {min(_FIRST_K, n)} obstacles")
-    voxel = _check_float(voxel_m, "voxel_m", gt=0.0)
+    voxel = validation.number(voxel_m, "voxel_m", gt=0.0)
     _lattice(workspace, voxel)  # size check up front
-    max_tries = _check_int(max_tries, "max_tries", 1)
-    scale = _check_float(length_scale, "length_scale", gt=0.0)
+    max_tries = validation.integer(max_tries, "max_tries", ge=1)
+    scale = validation.number(length_scale, "length_scale", gt=0.0)
     if round_decimals is not None:
-        round_decimals = _check_int(round_decimals, "round_decimals", 0)
-    max_candidates = _check_int(max_candidates, "max_candidates", 1)
+        round_decimals = validation.integer(round_decimals, "round_decimals", ge=0)
+    max_candidates = validation.integer(max_candidates, "max_candidates", ge=1)
     rnd = _rounder(round_decimals)
     endpoint_extra = _ENDPOINT_EXTRA_M * scale
 

@@ -11,7 +11,9 @@ import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Dict, Mapping, Optional, Tuple, Union
+from typing import Any, Dict, Mapping, Tuple, Union
+
+from . import validation
 
 __all__ = ["QosSpec", "TOPICS", "topic_entry", "topic_qos", "robot_ns", "UdpPorts", "DEFAULT_NAMESPACE",
            "DEFAULT_UDP_BASE_PORT", "load_params", "node_params", "ParamsError", "JOINT_NAMES", "parse_override",
@@ -73,9 +75,7 @@ def topic_qos(name: str) -> QosSpec:
 
 def robot_ns(k: int) -> str:
     """Relative namespace of robot k (1-based)."""
-    if isinstance(k, bool) or not isinstance(k, int) or k < 1:
-        raise ValueError(f"robot index: expected an integer >= 1, got {k!r}")
-    return f"robot_{k}"
+    return f"robot_{validation.integer(k, 'robot index', ge=1)}"
 
 
 @dataclass(frozen=True)
@@ -92,8 +92,7 @@ class UdpPorts:
     base: int = DEFAULT_UDP_BASE_PORT
 
     def __post_init__(self) -> None:
-        if isinstance(self.base, bool) or not isinstance(self.base, int) or not 1024 <= self.base <= 65535 - 400:
-            raise ValueError(f"udp_base_port: expected an integer in [1024, {65535 - 400}], got {self.base!r}")
+        object.__setattr__(self, "base", validation.integer(self.base, "udp_base_port", ge=1024, le=65535 - 400))
 
     def motion_card(self, k: int) -> int:
         return self.base + k

@@ -30,7 +30,7 @@ import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional, Tuple
+from typing import Tuple
 
 import numpy as np
 from scipy import ndimage
@@ -155,8 +155,7 @@ def stability_factor(position_m, ends_m, tensions_n, tension_limits_n, attachmen
     tmin, tmax = st.tension_limits(tension_limits_n)
     m1, m2 = _weights(mu, "mu")
     n1, n2 = _weights(nu, "nu")
-    if not phi_ref_rad > 0:
-        raise ValueError(f"phi_ref_rad: must be positive, got {phi_ref_rad}")
+    phi_ref_rad = validation.positive(phi_ref_rad, "phi_ref_rad")
     A = H if attachment_m is None else validation.array(attachment_m, "attachment_m")
     batch = np.broadcast_shapes(H.shape[:-1], P.shape[:-2], T.shape[:-1], A.shape[:-1])
     H = np.broadcast_to(H, batch + (3,))
@@ -351,9 +350,7 @@ def build_stability_map(problem: "st.AnchorProblem", workspace_min_m, workspace_
     wmax = validation.array(workspace_max_m, "workspace_max_m")
     if wmin.shape != (3,) or wmax.shape != (3,) or np.any(wmax < wmin):
         raise ValueError("workspace_min_m/workspace_max_m: expected two 3-vectors with min ≤ max")
-    spacing = float(spacing_m)
-    if not spacing > 0:
-        raise ValueError(f"spacing_m: must be positive, got {spacing_m}")
+    spacing = validation.positive(spacing_m, "spacing_m")
     mu_, nu_ = _weights(mu, "mu"), _weights(nu, "nu")
     key = map_key(problem, wmin, wmax, spacing, mu_, nu_, phi_ref_rad)
     cdir = Path(cache_dir) if cache_dir is not None else default_cache_dir()
