@@ -46,7 +46,7 @@ class DynamicObstacle:
         object.__setattr__(self, "motion", check_string(self.motion, src, "motion", _MOTIONS))
         if not np.allclose(shape.reference_point_m, f, rtol=0.0, atol=1e-9):
             raise fail(src, "shape", f"must be placed at from_m {f}, its reference point is "
-                                      f"{tuple(shape.reference_point_m.tolist())}")
+                                     f"{tuple(shape.reference_point_m.tolist())}")
         object.__setattr__(self, "shape", shape)
 
     @property

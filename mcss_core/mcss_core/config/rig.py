@@ -230,8 +230,8 @@ def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_en
     out["tension_limits_n"] = (tmin, tmax)
     out["robot_end_radius_m"] = check_number(robot_end_radius_m, src, field_key(path, "robot_end_radius_m"), gt=0)
     out["safety_margin_m"] = check_number(safety_margin_m, src, field_key(path, "safety_margin_m"), ge=0)
-    out["min_robot_separation_m"] = check_number(min_robot_separation_m, src, field_key(path, "min_robot_separation_m"),
-                                            gt=0)
+    out["min_robot_separation_m"] = check_number(min_robot_separation_m, src,
+                                                 field_key(path, "min_robot_separation_m"), gt=0)
     return out
 
 

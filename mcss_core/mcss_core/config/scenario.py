@@ -84,7 +84,7 @@ def _check_min_max(lo: Vec3, hi: Vec3, src: str, path: str) -> None:
     for i in range(3):
         if not lo[i] < hi[i]:
             raise fail(src, field_index(field_key(path, "min"), i) if path else f"min_m[{i}]",
-                        f"must be < max ({hi[i]!r}), got {lo[i]!r}")
+                       f"must be < max ({hi[i]!r}), got {lo[i]!r}")
 
 
 @dataclass(frozen=True)
@@ -123,8 +123,8 @@ class Scenario:
                 raise fail(src, key, f"{p} lies outside the workspace {self.workspace.min_m}..{self.workspace.max_m}")
             object.__setattr__(self, key, p)
         statics = check_sequence(self.static_obstacles, src, "static_obstacles")
-        object.__setattr__(self, "static_obstacles",
-                           tuple(check_shape(s, src, field_index("static_obstacles", i)) for i, s in enumerate(statics)))
+        object.__setattr__(self, "static_obstacles", tuple(check_shape(s, src, field_index("static_obstacles", i))
+                                                           for i, s in enumerate(statics)))
         dyn = check_sequence(self.dynamic_obstacles, src, "dynamic_obstacles")
         seen: Dict[str, int] = {}
         for i, d in enumerate(dyn):
@@ -132,7 +132,7 @@ class Scenario:
                 raise fail(src, field_index("dynamic_obstacles", i), f"expected DynamicObstacle, got {type_name(d)}")
             if d.id in seen:
                 raise fail(src, field_key(field_index("dynamic_obstacles", i), "id"),
-                            f"duplicate id {d.id!r} (also dynamic_obstacles[{seen[d.id]}])")
+                           f"duplicate id {d.id!r} (also dynamic_obstacles[{seen[d.id]}])")
             seen[d.id] = i
         object.__setattr__(self, "dynamic_obstacles", tuple(dyn))
         if self.seed is not None:
@@ -177,7 +177,7 @@ def scenario_from_dict(raw: Any, source: str = "<dict>", base_dir: Union[str, os
     if is_bare_name(ref):
         if ref not in list_rigs():
             raise fail(src, "rig", f"unknown shipped rig {ref!r} (shipped: {', '.join(list_rigs())}; "
-                                    f"a path needs a {'/'.join(EXTENSIONS)} extension)")
+                                   f"a path needs a {'/'.join(EXTENSIONS)} extension)")
         rig_path = shipped_rig_path(ref)
         rig_ref = ref
     else:

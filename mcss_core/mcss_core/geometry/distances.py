@@ -65,7 +65,7 @@ def point_distances(points, obstacles: ObstacleSet, mode: str = "exact", cuboid_
     if mode == "paper":
         return np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)
     return signed_distance_core(dx, dy, dz, o.half_xy_m[:, 0], o.half_xy_m[:, 1], o.radius_xy_m,
-                                 o.half_z_m, o.rounding_m)
+                                o.half_z_m, o.rounding_m)
 
 
 def body_distances(centers, body: Shape, obstacles: ObstacleSet, mode: str = "exact",
@@ -95,7 +95,7 @@ def body_distances(centers, body: Shape, obstacles: ObstacleSet, mode: str = "ex
         return (np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)
                 - bounding_radius(body, cuboid_divisor))
     return signed_distance_core(dx, dy, dz, o.half_xy_m[:, 0] + bhx, o.half_xy_m[:, 1] + bhy,
-                                 o.radius_xy_m + br, o.half_z_m + bhz, o.rounding_m + bs)
+                                o.radius_xy_m + br, o.half_z_m + bhz, o.rounding_m + bs)
 
 
 def shape_distance(shape_a: Shape, shape_b: Shape, mode: str = "exact", cuboid_divisor: float = 2.0) -> float:
@@ -141,7 +141,7 @@ def body_penetration_sums(centers, body: Shape, obstacles: ObstacleSet, margin_m
         dist = np.sqrt(dx * dx + dy * dy + dz * dz) - o.bounding_radii(cuboid_divisor)[io] - body_r
     else:
         dist = signed_distance_core(dx, dy, dz, o.half_xy_m[io, 0] + bhx, o.half_xy_m[io, 1] + bhy,
-                                     o.radius_xy_m[io] + br, o.half_z_m[io] + bhz, o.rounding_m[io] + bs)
+                                    o.radius_xy_m[io] + br, o.half_z_m[io] + bhz, o.rounding_m[io] + bs)
     pen = np.maximum(0.0, (margin[ip] if margin.ndim else margin) - dist)
     return np.bincount(ip, weights=pen, minlength=p.shape[0])
 
@@ -211,6 +211,6 @@ def moving_body_penetration_sums(centers, body: Shape, template: ObstacleSet, re
                 - bounding_radius(body, cuboid_divisor))
     else:
         dist = signed_distance_core(d[..., 0], d[..., 1], d[..., 2], o.half_xy_m[:, 0] + bhx,
-                                     o.half_xy_m[:, 1] + bhy, o.radius_xy_m + br, o.half_z_m + bhz,
-                                     o.rounding_m + bs)
+                                    o.half_xy_m[:, 1] + bhy, o.radius_xy_m + br, o.half_z_m + bhz,
+                                    o.rounding_m + bs)
     return np.maximum(0.0, margin_m - dist).sum(axis=1)

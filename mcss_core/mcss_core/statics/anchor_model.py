@@ -15,12 +15,13 @@ __all__ = ["SampleContext", "n_vars", "ends_from_x", "x_from_ends", "best_branch
 
 # Constraint scaling: every g_j ≥ 0 is made dimensionless (tension / (T_max − T_min), length / (a2 + a3),
 # separation / d_safe, angle in rad) so that one set of tolerances fits all rigs.
-_FD_STEP = 1e-7
+
+_FD_STEP = 1e-7  # forward-difference step of the reach-row Jacobians (rad)
 
 
 @dataclass(frozen=True)
 class SampleContext:
-    """Per-sample data aligned with the rows of x (internal)."""
+    """Per-sample data aligned with the rows of x (the solver's working data, not an API of the package)."""
 
     A: np.ndarray  # (K,3) attachment point
     f: np.ndarray  # (K,3) load m(v̇ − g)
@@ -32,15 +33,16 @@ class SampleContext:
 
     def take(self, idx) -> "SampleContext":
         return SampleContext(self.A[idx], self.f[idx], None if self.prev is None else self.prev[idx], self.branch[idx],
-                    self.psi_fix[idx], self.x_ref[idx], self.sqrt_eps)
+                             self.psi_fix[idx], self.x_ref[idx], self.sqrt_eps)
 
     def repeat(self, k: int) -> "SampleContext":
         r = lambda a: None if a is None else np.repeat(a, k, axis=0)
         return SampleContext(r(self.A), r(self.f), r(self.prev), r(self.branch), r(self.psi_fix), r(self.x_ref),
-                    self.sqrt_eps)
+                             self.sqrt_eps)
 
 
 def n_vars(n: int) -> int:
+    """Number of angle variables of n robots: (ψ, β1, β2) for n = 2, (ψ_k, β_k) otherwise."""
     return 3 if n == 2 else 2 * n
 
 
@@ -61,6 +63,7 @@ def ends_from_x(prob: AnchorProblem, x, A, psi_fix=None):
 
 
 def x_from_ends(prob: AnchorProblem, P, A):
+    """The angle variables x of ends P (M,n,3) about attachments A (M,3) (inverse of `ends_from_x`)."""
     d = P - A[:, None, :]
     psi = np.arctan2(d[..., 1], d[..., 0])
     beta = np.arcsin(np.clip(d[..., 2] / np.linalg.norm(d, axis=-1), -1.0, 1.0))

@@ -205,7 +205,7 @@ def _attempt(prob, A, f, prev, w_c, x0, start_weight):
 
 
 def solve_batch(prob: AnchorProblem, A, f, prev=None, w_c=0.0, x_init=None, multistart=True,
-                 start_weight=DEFAULT_START_WEIGHT, extra_starts: Sequence[np.ndarray] = ()):
+                start_weight=DEFAULT_START_WEIGHT, extra_starts: Sequence[np.ndarray] = ()):
     """Solve the §2.5 problem for a batch A (M,3), f (M,3); returns a dict of arrays (M, …).
 
     Starts, in order: `x_init` (warm start) if given, the spec's initial guess, then `_STARTS[1:]` and

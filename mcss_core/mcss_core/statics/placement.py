@@ -71,7 +71,7 @@ def place_anchors_problem(prob: AnchorProblem, position_m, accel_mps2=None, cont
     if previous_ends_m is not None:
         prev = np.broadcast_to(validation.array(previous_ends_m, "previous_ends_m"), batch + (n, 3)).reshape(-1, n, 3)
     out = solve_batch(prob, A, f, prev, w_c, _x_init_from(prob, initial_ends_m, A, batch), multistart,
-                       start_weight)
+                      start_weight)
     return _placement(out, A, batch, n)
 
 
