@@ -123,10 +123,9 @@ class World:
         world's geometry; ``options`` go to :func:`mcss_core.collision.system_clearances`. Equal to
         ``dynamic_clearances(..., static_obstacles=static)`` with moving obstacles and to
         ``system_clearances(..., static, ...)`` without."""
-        t = np.asarray(times_s, dtype=float)
-        if t.ndim != 1:
-            raise ValueError(f"times_s: expected a 1-D array, got shape {t.shape}")
-        h = np.asarray(object_positions, dtype=float)
-        if h.ndim != 2 or h.shape[0] != t.size:
-            raise ValueError(f"object_positions: expected shape ({t.size}, 3), got {h.shape}")
-        return system_clearances(h, ends, attachments, self.obstacles_at(t), self.geometry, mode, **options)
+        t = validation.array(times_s, "times_s")
+        n_cfg = np.shape(object_positions)[0] if np.ndim(object_positions) else 0
+        if t.shape != (n_cfg,):
+            raise ValueError(f"times_s: expected one time per configuration, shape ({n_cfg},), got {t.shape}")
+        return system_clearances(object_positions, ends, attachments, self.obstacles_at(t), self.geometry, mode,
+                                 **options)
