@@ -13,7 +13,10 @@ _TWO_PI = 2.0 * np.pi
 def _limit_excess(q, lo, hi):
     """Angular distance (rad) of q outside [lo, hi] modulo 2π (0 inside, kinematics' 1e-9 tolerance)."""
     rep = lo + np.mod(q - lo, _TWO_PI)
-    return np.where(rep <= hi + 1e-9, 0.0, np.minimum(rep - hi, lo + _TWO_PI - rep))
+    # an angle just below lo wraps to ≈ lo + 2π: its excess lo + 2π − rep is rounding, and kinematics
+    # (its 1e-9 tolerance on both sides) counts it inside
+    excess = np.minimum(rep - hi, lo + _TWO_PI - rep)
+    return np.where((rep <= hi + 1e-9) | (excess <= 1e-9), 0.0, excess)
 
 
 def _min_branch_violation(x, y, s, r, D, sq, links, lo, hi, full):
