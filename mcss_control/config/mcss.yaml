@@ -103,3 +103,4 @@
     obstacle_clock: motion        # "motion": moving obstacles start when the object first moves 5 mm
                                   # (the scenario's t = 0 is the start of the motion); "boot": at start-up
     motion_threshold_m: 0.005
+    motion_card_key_file: ""      # the cards' HMAC key file (hex); "" = the environment variable MCSS_MOTION_CARD_KEY

@@ -43,7 +43,8 @@ Checks and fault names (``active_faults`` of mcss_msgs/SystemStatus):
   stop.
 * ``collision:<element>`` — Eq. 7 clearance (spec §3.2, exact geometry with the safety margin s_th)
   of the payload, a cable or a robot end against the static and the tracked moving obstacles below
-  ``-clearance_tolerance_m`` (default 0: any intrusion into the margin is a fault) [DESIGN CHOICE].
+  ``-clearance_tolerance_m`` (default 0.02 m: 3 cm from contact with the 5 cm margin of paper_sim; the arms
+  lag the reference by up to ~0.1 m) [DESIGN CHOICE].
 
 Faults latch: once raised a fault stays active until :meth:`reset` succeeds, which needs every check to
 pass at that moment. State: FAULT while a fault is active, else STARTING during the startup grace, else
@@ -72,11 +73,11 @@ STATES = ("IDLE", "PLANNING", "EXECUTING", "HOLDING", "FAULT", "STARTING")  # mc
 
 @dataclass(frozen=True)
 class SupervisorParams:
-    stale_after_s: float = 0.3
+    stale_after_s: float = 0.5
     startup_grace_s: float = 10.0
     tension_debounce: int = 2
     check_clearance: bool = True
-    clearance_tolerance_m: float = 0.0
+    clearance_tolerance_m: float = 0.02
     stuck_window: int = 50
     noise_window: int = 25
     noise_limit_n: float = 2.0

@@ -96,12 +96,13 @@ def test_stale_and_startup_grace():
     assert "tension_out_of_range:robot_2" in a.active_faults and a.state == "FAULT"
     sup2 = Supervisor(RIG, STATIC, start_s=ARMED)
     fed(sup2, 1.0)
-    sup2.update_tensions(1.5, (37.0, 37.0, 37.0), (True, True, True))
+    # the default stale_after_s (0.5 s): everything but the object heard again 0.6 s later
+    sup2.update_tensions(1.6, (37.0, 37.0, 37.0), (True, True, True))
     for k in range(3):
-        sup2.update_joints(k, 1.5, Q0[k])
-    sup2.update_obstacles(1.5, ObstacleSet.empty())
-    sup2.evaluate(1.45)
-    assert sup2.evaluate(1.5).active_faults == ("object_state_stale",)
+        sup2.update_joints(k, 1.6, Q0[k])
+    sup2.update_obstacles(1.6, ObstacleSet.empty())
+    sup2.evaluate(1.55)
+    assert sup2.evaluate(1.6).active_faults == ("object_state_stale",)
 
 
 def test_stop_holds_until_reset():

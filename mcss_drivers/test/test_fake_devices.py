@@ -376,7 +376,9 @@ def test_silent_motion_card_neither_sends_nor_listens():
 
 
 def test_tension_faults_silent_stuck_noisy_out_of_range(scenario, q_start):
-    rig = make_rig(scenario, q_start, seed=3, faults=fd.FaultSwitches(tension_silent=True, robots=(1,)))
+    # the frame counts below are for 100 Hz streams (the defaults are the graph's 50 Hz tensions, 20 Hz joints)
+    rig = make_rig(scenario, q_start, seed=3, faults=fd.FaultSwitches(tension_silent=True, robots=(1,)),
+                   tension_rate_hz=100.0, joint_state_rate_hz=100.0)
     frames = run(rig, 0.5)
     counts = [len(decoded(frames, fd.DeviceKind.TENSION_SENSOR, k)) for k in range(3)]
     assert counts[1] == 0 and counts[0] == counts[2] == 50
@@ -419,7 +421,7 @@ def test_tracker_faults_silence_them(scenario, q_start):
     rig.set_faults(fd.FaultSwitches(obstacle_tracker_silent=True))
     frames = run(rig, 0.5)
     assert decoded(frames, fd.DeviceKind.OBSTACLE_TRACKER) == []
-    assert len(decoded(frames, fd.DeviceKind.OBJECT_TRACKER)) == 50
+    assert len(decoded(frames, fd.DeviceKind.OBJECT_TRACKER)) == 10  # the default 20 Hz over 0.5 s
 
 
 def test_fault_switches_validate():
@@ -490,7 +492,7 @@ def test_rig_moves_the_object_when_driven_over_the_wire(scenario, q_start):
     pl = statics.place_anchors_rig(scenario.rig, goal)
     np.testing.assert_allclose(st_.tensions_n, pl.tensions_n, rtol=1e-3)
     poses = decoded(frames, fd.DeviceKind.OBJECT_TRACKER)
-    assert len(poses) == 600 and all(f.message.valid for f in poses)
+    assert len(poses) == 121 and all(f.message.valid for f in poses)  # the default 20 Hz over 6 s
     np.testing.assert_allclose(poses[-1].message.position_m, goal, atol=5e-3)
     # every device numbers its frames monotonically and stamps them with its clock
     for kind in fd.DeviceKind:

@@ -118,7 +118,7 @@ def test_the_pump_serves_driver_cores_over_loopback_udp(udp_base, tmp_path):
     assert [c["out_of_limit_commands"] for c in stats["cards"]] == [0, 0, 0]
     assert [c["commands_accepted"] for c in stats["cards"]] == [0, 1, 0]
     assert stats["replies_sent"] == 1 and stats["datagrams_received"] == 2
-    assert stats["steps"] > 50 and stats["step_s"] == 0.005
+    assert stats["steps"] > 50 and stats["step_s"] == 0.01  # the default physics_rate_hz 100
     assert stats["frames_sent"]["motion_card"] > 0 and stats["frames_sent"]["obstacle_tracker"] > 0
     assert stats["tension_left_limits"] is False and 5.0 < stats["tension_min_n"] < stats["tension_max_n"] < 100.0
     recs = [json.loads(line) for line in log.read_text().splitlines()]

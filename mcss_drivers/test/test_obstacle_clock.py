@@ -42,8 +42,9 @@ def command_robot1(rig, dq=0.01):
     rig.handle(f, fd.DeviceRef(fd.DeviceKind.MOTION_CARD, 0))
 
 
-def test_the_default_clock_is_boot_and_obstacles_move_from_the_start(scenario):
-    rig = make(scenario)
+def test_the_boot_clock_moves_the_obstacles_from_the_start(scenario):
+    assert fd.FakeRigOptions().obstacle_clock == "motion"  # the default (mcss.yaml's, the graph's)
+    rig = make(scenario, obstacle_clock="boot")
     assert rig.options.obstacle_clock == "boot"
     frames = run(rig, 1.0)
     st = rig.state

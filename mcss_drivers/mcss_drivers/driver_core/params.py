@@ -23,7 +23,7 @@ DriverConfigError = ParameterError
 COMMON_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     ParamSpec("udp_base_port", "int", 47800, "loopback UDP port plan (mcss_core.graph.UdpPorts)", 1024, 65535 - 400),
     ParamSpec("device_host", "string", "127.0.0.1", "where the devices (fake rig or real cards) listen; loopback"),
-    ParamSpec("stale_after_s", "float", 0.3, "s; a device stream older than this is stale", 0.001, 3600.0),
+    ParamSpec("stale_after_s", "float", 0.5, "s; a device stream older than this is stale", 0.001, 3600.0),
 )
 
 _ROBOT_INDEX = ParamSpec("robot_index", "int", 1, "robot k of this driver (namespace robot_<k>), 1..n_robots",

@@ -115,16 +115,16 @@ class FakeRigOptions:
     """
 
     servo_order: int = 2
-    servo_natural_frequency_radps: float = 8.0
+    servo_natural_frequency_radps: float = 4.0
     servo_damping_ratio: float = 1.0
     card_max_speed_radps: float = 1.0
     card_max_accel_radps2: Optional[float] = 1.0
     max_substep_s: float = 1e-3
-    joint_state_rate_hz: float = 100.0
-    tension_rate_hz: float = 100.0
+    joint_state_rate_hz: float = 20.0
+    tension_rate_hz: float = 50.0
     tension_noise_std_n: float = 0.2
     tension_full_scale_n: Optional[float] = None
-    object_rate_hz: float = 100.0
+    object_rate_hz: float = 20.0
     object_position_noise_std_m: float = 0.001
     object_velocity_noise_std_mps: float = 0.005
     obstacle_rate_hz: float = 20.0
@@ -134,7 +134,7 @@ class FakeRigOptions:
     obstacle_tracker_id: int = 1
     late_queue_capacity: int = 1024
     epoch_ns: int = 0
-    obstacle_clock: str = "boot"
+    obstacle_clock: str = "motion"
     motion_threshold_m: float = 0.005
 
     def __post_init__(self) -> None:

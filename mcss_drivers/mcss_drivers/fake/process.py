@@ -50,6 +50,7 @@ import numpy as np
 from mcss_core import validation as val
 from mcss_core.config import shape_to_dict
 from mcss_core.graph import ParamsError, UdpPorts, load_params, node_params
+from mcss_core.params import field_spec
 
 from ..driver_core import (COMMON_PARAMS, MOTION_CARD_KEY_FILE, DriverConfigError, ParamSpec, load_graph_scenario,
                            motion_card_key)
@@ -64,20 +65,22 @@ MAX_STEP_S = 0.1  # s; largest wall-time backlog caught up at once (10 steps, ab
 LOG_PERIOD_S = 0.1
 DRIVER_HOST = "127.0.0.1"
 
+_O = FakeRigOptions
+#: the fake rig's parameters: the emulator options take their defaults from FakeRigOptions (one definition)
 FAKE_RIG_PARAMS = tuple(s for s in COMMON_PARAMS if s.name != "stale_after_s") + (
     ParamSpec("seed", "int", 1, "seed of the emulator's random generator (sensor noise)", 0, 2 ** 31 - 1),
-    ParamSpec("physics_rate_hz", "float", 200.0, "Hz; emulator step rate (wall clock)", 10.0, 2000.0),
-    ParamSpec("obstacle_clock", "string", "motion",
-              "'motion': dynamic obstacles start when the object first moves motion_threshold_m; 'boot': at start"),
-    ParamSpec("motion_threshold_m", "float", 0.005, "m; object displacement that starts the obstacle clock",
-              0.0, 1.0),
-    ParamSpec("joint_state_rate_hz", "float", 100.0, "Hz; JOINT_STATE stream of every motion card", 1.0, 1000.0),
-    ParamSpec("tension_rate_hz", "float", 100.0, "Hz; TENSION_READING stream of every DAQ channel", 1.0, 1000.0),
-    ParamSpec("object_rate_hz", "float", 100.0, "Hz; OBJECT_POSE stream of the object tracker", 1.0, 1000.0),
-    ParamSpec("obstacle_rate_hz", "float", 20.0, "Hz; OBSTACLE_LIST stream of the obstacle tracker", 0.1, 1000.0),
-    ParamSpec("servo_natural_frequency_radps", "float", 8.0, "rad/s; ω_n of the emulated joint servos", 0.1, 1000.0),
-    ParamSpec("card_max_accel_radps2", "float", 1.0, "rad/s²; the emulated cards' joint acceleration limit",
-              1e-3, 1000.0),
+    ParamSpec("physics_rate_hz", "float", 100.0, "Hz; emulator step rate (wall clock; the quasi-static physics step "
+              "costs ~2 ms of Python)", 10.0, 2000.0),
+    field_spec(_O, "obstacle_clock", "'motion': dynamic obstacles start when the object first moves "
+               "motion_threshold_m (the scenario's t = 0 is the start of the motion); 'boot': at start"),
+    field_spec(_O, "motion_threshold_m", "m; object displacement that starts the obstacle clock", 0.0, 1.0),
+    field_spec(_O, "joint_state_rate_hz", "Hz; JOINT_STATE stream of every motion card", 1.0, 1000.0),
+    field_spec(_O, "tension_rate_hz", "Hz; TENSION_READING stream of every DAQ channel", 1.0, 1000.0),
+    field_spec(_O, "object_rate_hz", "Hz; OBJECT_POSE stream of the object tracker", 1.0, 1000.0),
+    field_spec(_O, "obstacle_rate_hz", "Hz; OBSTACLE_LIST stream of the obstacle tracker", 0.1, 1000.0),
+    field_spec(_O, "servo_natural_frequency_radps", "rad/s; ω_n of the emulated joint servos", 0.1, 1000.0),
+    field_spec(_O, "card_max_accel_radps2", "rad/s²; the emulated cards' joint acceleration limit", 1e-3, 1000.0,
+               kind="float"),
     MOTION_CARD_KEY_FILE,
 )
 _SPECS = {s.name: s for s in FAKE_RIG_PARAMS}
@@ -86,23 +89,23 @@ _KNOWN_COMMON = {s.name for s in COMMON_PARAMS}
 
 @dataclass(frozen=True)
 class FakeRigSettings:
-    """Everything the fake rig process needs (checked)."""
+    """Everything the fake rig process needs (checked); the defaults are those of :data:`FAKE_RIG_PARAMS`."""
 
-    scenario: str = "scenario1"
-    rig: str = ""
-    udp_base_port: int = 47800
-    device_host: str = "127.0.0.1"
-    seed: int = 1
-    physics_rate_hz: float = 200.0
-    obstacle_clock: str = "motion"
-    motion_threshold_m: float = 0.005
-    joint_state_rate_hz: float = 100.0
-    tension_rate_hz: float = 100.0
-    object_rate_hz: float = 100.0
-    obstacle_rate_hz: float = 20.0
-    servo_natural_frequency_radps: float = 8.0
-    card_max_accel_radps2: float = 1.0
-    motion_card_key_file: str = ""
+    scenario: str = _SPECS["scenario"].default
+    rig: str = _SPECS["rig"].default
+    udp_base_port: int = _SPECS["udp_base_port"].default
+    device_host: str = _SPECS["device_host"].default
+    seed: int = _SPECS["seed"].default
+    physics_rate_hz: float = _SPECS["physics_rate_hz"].default
+    obstacle_clock: str = _SPECS["obstacle_clock"].default
+    motion_threshold_m: float = _SPECS["motion_threshold_m"].default
+    joint_state_rate_hz: float = _SPECS["joint_state_rate_hz"].default
+    tension_rate_hz: float = _SPECS["tension_rate_hz"].default
+    object_rate_hz: float = _SPECS["object_rate_hz"].default
+    obstacle_rate_hz: float = _SPECS["obstacle_rate_hz"].default
+    servo_natural_frequency_radps: float = _SPECS["servo_natural_frequency_radps"].default
+    card_max_accel_radps2: float = _SPECS["card_max_accel_radps2"].default
+    motion_card_key_file: str = _SPECS["motion_card_key_file"].default
     log_path: Optional[str] = None
     duration_s: float = 0.0
 
