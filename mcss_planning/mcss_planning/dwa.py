@@ -25,10 +25,11 @@ from typing import Optional
 
 import numpy as np
 
+from mcss_core.validation import integer, non_negative, positive
+
 from mcss_planning.idwa import (CriticContext, Decision, HeadingCritic, IdwaParams, LocalWorld, VelocityCritic,
-                                horizon_steps, stop_steps,
-                                _check_int, _check_number, _point_clearances, _rollout_core, _scene,
-                                _window_axes, _window_centre_path, _window_from_axes, make_decision)
+                                check_fields, check_whole_steps, decision_inputs, horizon_steps, make_decision,
+                                rollout, stop_steps, velocity_window)
 from mcss_planning.tracking import PredictedObstacles
 
 __all__ = ["DwaParams", "ClearanceCritic", "DwaPlanner", "dwa_decide"]
@@ -50,14 +51,10 @@ class DwaParams:
     goal_tolerance_m: float = 0.05
 
     def __post_init__(self) -> None:
-        for name in ("dt_s", "horizon_s", "v_max_mps", "a_max_mps2", "d_cap_m", "goal_tolerance_m"):
-            object.__setattr__(self, name, _check_number(getattr(self, name), name, gt=0.0))
-        for name in ("w_heading", "w_clearance", "w_velocity"):
-            object.__setattr__(self, name, _check_number(getattr(self, name), name, ge=0.0))
-        object.__setattr__(self, "n_v", _check_int(self.n_v, "n_v", 2))
-        steps = self.horizon_s / self.dt_s
-        if abs(steps - round(steps)) > 1e-6:
-            raise ValueError(f"horizon_s: must be a whole number of dt_s steps, got {self.horizon_s} / {self.dt_s}")
+        check_fields(self, ("dt_s", "horizon_s", "v_max_mps", "a_max_mps2", "d_cap_m", "goal_tolerance_m"), positive)
+        check_fields(self, ("w_heading", "w_clearance", "w_velocity"), non_negative)
+        check_fields(self, ("n_v",), integer, ge=2)
+        check_whole_steps(self.horizon_s, self.dt_s, "horizon_s")
 
     @classmethod
     def from_idwa(cls, params: IdwaParams, **overrides) -> "DwaParams":
@@ -99,22 +96,15 @@ class ClearanceCritic:
 
 def dwa_decide(world: LocalWorld, position_m, velocity_mps, t_s: float, goal_m,
                predicted: Optional[PredictedObstacles], params: DwaParams) -> Decision:
-    """One DWA decision toward the goal (no global path)."""
-    pred = PredictedObstacles.empty() if predicted is None else predicted
-    p = np.asarray(position_m, dtype=float).reshape(3)
-    v = np.asarray(velocity_mps, dtype=float).reshape(3)
-    goal = np.asarray(goal_m, dtype=float).reshape(3)
-    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.all(np.isfinite(goal))):
-        raise ValueError("dwa_decide: position_m, velocity_mps and goal_m must be finite 3-vectors")
+    """One DWA decision toward the goal (no global path): IDWA's trajectory generator without the
+    proximity limit (:func:`~mcss_planning.idwa.velocity_window` with v_max,eff = v_max, then
+    :func:`~mcss_planning.idwa.rollout`)."""
+    p, v, goal, pred = decision_inputs(position_m, velocity_mps, goal_m, predicted, target_field="goal_m")
     t = float(t_s)
-    dv = params.a_max_mps2 * params.dt_s
-    axes, ib = _window_axes(v, dv, params.v_max_mps, params.n_v)
-    win = _window_from_axes(axes, ib, v, dv, params.v_max_mps, params.v_max_mps)
-    steps = params.dt_s * np.arange(1, params.n_stop + 1)
-    scene = _scene(world, pred, t + np.concatenate([[0.0], steps]))
-    path, rho = _window_centre_path(p, axes, steps)
-    clear = _point_clearances(path, scene.centres[1:], scene.kernel, world.collision_mode, world.safety_margin_m)
-    ro = _rollout_core(world, p, t, win, scene, clear, rho, steps, params.n_horizon, params.d_cap_m)
+    win = velocity_window(v, dt_w_s=params.dt_s, a_max_mps2=params.a_max_mps2, v_max_mps=params.v_max_mps,
+                          n_v=params.n_v)
+    ro = rollout(world, p, t, win, pred, dt_s=params.dt_s, n_horizon=params.n_horizon, n_stop=params.n_stop,
+                 d_cap_m=params.d_cap_m)
     ctx = CriticContext(p, v, goal, win, ro, params.horizon_s, params.d_cap_m, params.a_max_mps2)
     critics = ((HeadingCritic(), params.w_heading), (ClearanceCritic(), params.w_clearance),
                (VelocityCritic(smoothness=False), params.w_velocity))

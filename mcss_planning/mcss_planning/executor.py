@@ -50,7 +50,7 @@ from mcss_core.trajectory import Trajectory
 
 from mcss_planning.dwa import DwaParams, dwa_decide
 from mcss_planning.idwa import (MODE_AVOID, MODE_REJOIN, MODE_TRACK, Decision, GlobalPath, IdwaParams,
-                                IdwaPlanner, LocalWorld, _p_gg)
+                                IdwaPlanner, LocalWorld, lookahead_point)
 from mcss_planning.tracking import ObstacleTracker, PredictedObstacles, TrackerParams
 
 __all__ = ["MODE_DWA", "EXECUTOR_MODES", "REASONS", "TrackLaw", "StepRecord", "ExecutionResult", "execute_path",
@@ -395,7 +395,7 @@ class PathFollower:
                 self._target, self._target_source = lt.point_m, lt.source
             elif state in (MODE_AVOID, MODE_REJOIN) and dev > pr.join_tolerance_m:
                 state = MODE_REJOIN
-                self._target, self._target_source = _p_gg(path, p, self.s_min_m, pr)[0], "global"
+                self._target, self._target_source = lookahead_point(path, p, self.s_min_m, pr)[0], "global"
                 self._escape_left = 0
             else:
                 if state != MODE_TRACK:
