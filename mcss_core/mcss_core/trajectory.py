@@ -3,7 +3,8 @@
 Pure numpy/scipy.  A :class:`Trajectory` is a frozen pair (t_s (N,), positions_m (N, 3)).
 
 * Time law (§4.3) [DESIGN CHOICE]: :func:`time_parametrise` runs a path at a trapezoidal speed profile
-  along arc length (v_nom, a_max), sampled every Δt = 0.1 s with a final sample exactly at the end.
+  along arc length (v_nom, a_max; :class:`mcss_core.timelaw.TrapezoidalProfile`), sampled every
+  Δt = 0.1 s with a final sample exactly at the end.
 * Derivatives (§4.3): finite differences at the sample spacing, each preceded by a 5-point
   Savitzky–Golay filter (window and polynomial order are keyword options; spec default window 5,
   polynomial order 2 [DESIGN CHOICE: the spec does not give the order]).
@@ -18,7 +19,8 @@ from typing import Optional
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .validation import positive as _positive
+from .timelaw import TrapezoidalProfile
+from .validation import array, number, positive
 
 DEFAULT_SG_WINDOW = 5
 DEFAULT_SG_POLYORDER = 2
@@ -31,16 +33,10 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
-
-
 def _points(points, field: str, min_count: int = 1) -> np.ndarray:
-    p = np.asarray(points, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"{field}: expected shape (N, 3), got {p.shape}")
+    p = array(points, field, (None, 3))
     if p.shape[0] < min_count:
         raise ValueError(f"{field}: need at least {min_count} points, got {p.shape[0]}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError(f"{field}: contains non-finite values")
     return p
 
 
@@ -134,7 +130,7 @@ def average_curvature_radius_m(points, cap_m: float = DEFAULT_CURVATURE_CAP_M) -
     [DESIGN CHOICE §10.8] ρ_cap = 10 m.  Samples with undefined curvature (repeated points, e.g. a
     robot standing still) are left out; NaN if no interior sample has a defined curvature.
     """
-    cap = _positive(cap_m, "cap_m")
+    cap = positive(cap_m, "cap_m")
     kappa = menger_curvature(points)
     valid = np.isfinite(kappa)
     if not np.any(valid):
@@ -222,7 +218,7 @@ class Trajectory:
         if (dt_s is None) == (times_s is None):
             raise ValueError("resample: give exactly one of dt_s or times_s")
         if dt_s is not None:
-            times = _uniform_times(float(self.t_s[0]), float(self.t_s[-1]), _positive(dt_s, "dt_s"))
+            times = _uniform_times(float(self.t_s[0]), float(self.t_s[-1]), positive(dt_s, "dt_s"))
         else:
             times = np.asarray(times_s, dtype=float)
             if times.ndim != 1 or times.size < 1:
@@ -270,53 +266,6 @@ def _uniform_times(t0: float, t_end: float, dt: float) -> np.ndarray:
 # Time law (spec §4.3)
 # ---------------------------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class TrapezoidalProfile:
-    """Speed profile along a path of length ``length_m``: accelerate at a_max, cruise at the peak
-    speed, decelerate at a_max (triangular when the path is too short to reach v_nom)."""
-
-    length_m: float
-    v_nom_mps: float
-    a_max_mps2: float
-
-    def __post_init__(self):
-        if not np.isfinite(self.length_m) or self.length_m < 0.0:
-            raise ValueError(f"length_m: expected a non-negative finite number, got {self.length_m!r}")
-        _positive(self.v_nom_mps, "v_nom_mps")
-        _positive(self.a_max_mps2, "a_max_mps2")
-
-    @property
-    def peak_speed_mps(self) -> float:
-        return float(min(self.v_nom_mps, np.sqrt(self.a_max_mps2 * self.length_m)))
-
-    @property
-    def accel_time_s(self) -> float:
-        return self.peak_speed_mps / self.a_max_mps2
-
-    @property
-    def duration_s(self) -> float:
-        v = self.peak_speed_mps
-        if v == 0.0:
-            return 0.0
-        ta = self.accel_time_s
-        return 2.0 * ta + (self.length_m - v * ta) / v
-
-    def arc_length_at(self, t_s) -> np.ndarray:
-        """s(t), clipped to [0, length] outside [0, duration]."""
-        t = np.clip(np.asarray(t_s, dtype=float), 0.0, self.duration_s)
-        a, v, ta, T = self.a_max_mps2, self.peak_speed_mps, self.accel_time_s, self.duration_s
-        s_acc = 0.5 * a * t * t
-        s_cruise = 0.5 * a * ta * ta + v * (t - ta)
-        s_dec = self.length_m - 0.5 * a * (T - t) ** 2
-        s = np.where(t <= ta, s_acc, np.where(t <= T - ta, s_cruise, s_dec))
-        return np.clip(s, 0.0, self.length_m)
-
-    def speed_at(self, t_s) -> np.ndarray:
-        t = np.clip(np.asarray(t_s, dtype=float), 0.0, self.duration_s)
-        a, v, ta, T = self.a_max_mps2, self.peak_speed_mps, self.accel_time_s, self.duration_s
-        return np.minimum(np.minimum(a * t, v), a * (T - t)).clip(min=0.0)
-
-
 def time_parametrise(path_points, v_nom_mps: float, a_max_mps2: float, dt_s: float = 0.1,
                      t0_s: float = 0.0) -> Trajectory:
     """Run a polyline path at a trapezoidal speed profile along arc length (spec §4.3) [DESIGN CHOICE].
@@ -327,12 +276,10 @@ def time_parametrise(path_points, v_nom_mps: float, a_max_mps2: float, dt_s: flo
     gives a single sample.
     """
     pts = _points(path_points, "path_points")
-    v = _positive(v_nom_mps, "v_nom_mps")
-    a = _positive(a_max_mps2, "a_max_mps2")
-    dt = _positive(dt_s, "dt_s")
-    t0 = float(t0_s)
-    if not np.isfinite(t0):
-        raise ValueError(f"t0_s: expected a finite number, got {t0_s!r}")
+    v = positive(v_nom_mps, "v_nom_mps")
+    a = positive(a_max_mps2, "a_max_mps2")
+    dt = positive(dt_s, "dt_s")
+    t0 = number(t0_s, "t0_s")
     seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
     keep = np.concatenate([[True], seg > 0.0])
     pts = pts[keep]

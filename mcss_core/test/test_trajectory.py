@@ -5,9 +5,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.signal import savgol_filter
 
+from mcss_core.timelaw import TrapezoidalProfile
 from mcss_core.trajectory import (
     Trajectory,
-    TrapezoidalProfile,
     average_curvature_radius_m,
     finite_derivative,
     mean_average_curvature_radius_m,

@@ -23,8 +23,8 @@ when t > t_max = 3·L_path/v_nom; 'stuck' when the cost-to-go has not dropped by
 [DESIGN CHOICE]s made here:
 
 * TRACK time law after a mode switch: a trapezoid along the remaining arc length that starts from the
-  current tangential speed (:class:`TrackLaw`), so the speed is continuous; from rest it is the §4.3
-  trapezoid of :class:`mcss_core.trajectory.TrapezoidalProfile`.
+  current tangential speed (:meth:`mcss_core.timelaw.TrapezoidalProfile.from_state`), so the speed is
+  continuous; from rest it is the §4.3 trapezoid of :func:`mcss_core.trajectory.time_parametrise`.
 * REJOIN → TRACK: the spec "projects onto Γ". A jump of up to ε_join in one Δt would be a 0.5 m/s
   velocity spike, so the residual offset o₀ = p − Γ(s*) and the normal velocity are blended out by a
   cubic Hermite offset o(τ) (o(0) = o₀, o'(0) = v_normal, o(T) = o'(T) = 0) with T the smallest duration
@@ -46,6 +46,7 @@ from typing import List, Optional, Tuple
 import numpy as np
 
 from mcss_core.geometry import ObstacleSet
+from mcss_core.timelaw import TrapezoidalProfile
 from mcss_core.trajectory import Trajectory
 
 from mcss_planning.dwa import DwaParams, dwa_decide
@@ -53,7 +54,7 @@ from mcss_planning.idwa import (MODE_AVOID, MODE_REJOIN, MODE_TRACK, Decision, G
                                 IdwaPlanner, LocalWorld, lookahead_point)
 from mcss_planning.tracking import ObstacleTracker, PredictedObstacles, TrackerParams
 
-__all__ = ["MODE_DWA", "EXECUTOR_MODES", "REASONS", "TrackLaw", "StepRecord", "ExecutionResult", "execute_path",
+__all__ = ["MODE_DWA", "EXECUTOR_MODES", "REASONS", "StepRecord", "ExecutionResult", "execute_path",
            "with_dynamic_speeds", "execute_with_dynamic_speeds", "PathFollower"]
 
 MODE_DWA = "DWA"
@@ -62,67 +63,8 @@ REASONS = ("reached", "collision", "timeout", "stuck")
 
 
 # ---------------------------------------------------------------------------------------------------
-# TRACK time law (§4.3) with a non-zero initial speed
+# REJOIN → TRACK offset blend
 # ---------------------------------------------------------------------------------------------------
-
-@dataclass(frozen=True)
-class TrackLaw:
-    """Trapezoidal arc-length law from (s0, v0) to rest at the path end L (spec §4.3) [DESIGN CHOICE].
-
-    Phase 1 changes the speed from v0 to the peak v_p = min(v_nom, sqrt((2·a·L_rem + v0²)/2)) at ±a_max
-    (v_p = v_nom if v0 > v_nom), phase 2 cruises at v_p, phase 3 decelerates to 0 at a_max. If even an
-    immediate stop at a_max would overshoot (v0² > 2·a·L_rem), it decelerates at v0²/(2·L_rem) > a_max
-    (``over_decelerates``). From v0 = 0, s0 = 0 this is the §4.3 trapezoid.
-    """
-
-    s0_m: float
-    v0_mps: float
-    length_m: float
-    v_nom_mps: float
-    a_max_mps2: float
-
-    def __post_init__(self) -> None:
-        rem = max(0.0, self.length_m - self.s0_m)
-        v0 = max(0.0, float(self.v0_mps))
-        a = float(self.a_max_mps2)
-        if rem <= 0.0:
-            phases = (0.0, 0.0, 0.0, 0.0, a, 0.0)
-        elif v0 * v0 >= 2.0 * a * rem:
-            a3 = v0 * v0 / (2.0 * rem)
-            phases = (0.0, 0.0, v0 / a3, v0, a3, 0.0)
-        else:
-            vp = self.v_nom_mps if v0 > self.v_nom_mps else min(self.v_nom_mps, math.sqrt((2 * a * rem + v0 * v0) / 2))
-            t1 = abs(vp - v0) / a
-            d1 = 0.5 * (v0 + vp) * t1
-            d3 = vp * vp / (2 * a)
-            t2 = max(0.0, rem - d1 - d3) / vp
-            phases = (t1, t2, vp / a, vp, a, d1)
-        object.__setattr__(self, "v0_mps", v0)
-        object.__setattr__(self, "_phases", phases)
-
-    @property
-    def over_decelerates(self) -> bool:
-        return self._phases[4] > self.a_max_mps2 * (1 + 1e-12)
-
-    @property
-    def duration_s(self) -> float:
-        t1, t2, t3 = self._phases[:3]
-        return t1 + t2 + t3
-
-    def arc_length_at(self, tau_s) -> np.ndarray:
-        """s(τ) for τ >= 0 since the law started (clipped to L after the end)."""
-        tau = np.maximum(np.asarray(tau_s, dtype=float), 0.0)
-        t1, t2, t3, vp, a3, d1 = self._phases
-        v0, a = self.v0_mps, self.a_max_mps2
-        acc1 = (vp - v0) / t1 if t1 > 0 else 0.0
-        tt1 = np.minimum(tau, t1)
-        s = v0 * tt1 + 0.5 * acc1 * tt1 * tt1
-        tt2 = np.clip(tau - t1, 0.0, t2)
-        s = s + vp * tt2
-        tt3 = np.clip(tau - t1 - t2, 0.0, t3)
-        s = s + vp * tt3 - 0.5 * a3 * tt3 * tt3
-        return np.minimum(self.s0_m + s, self.length_m)
-
 
 @dataclass(frozen=True)
 class _Offset:
@@ -294,7 +236,7 @@ def _start_track(path: GlobalPath, p: np.ndarray, v: np.ndarray, s: float, pr: I
     the offset blend takes the rest of the position and velocity mismatch (module docstring)."""
     tan = path.tangent_at(s)
     vt = max(0.0, float(v @ tan))
-    law = TrackLaw(s, vt, path.length_m, pr.v_nom_mps, pr.a_max_mps2)
+    law = TrapezoidalProfile.from_state(s, vt, path.length_m, pr.v_nom_mps, pr.a_max_mps2)
     return law, _Offset.blend(p - path.point_at(s), v - vt * tan, pr.a_max_mps2, pr.cycle_s)
 
 
@@ -335,7 +277,7 @@ class PathFollower:
         self.velocity_mps = np.zeros(3)
         self.k = 0
         self.state = MODE_DWA if mode == "dwa" else MODE_TRACK
-        self._law = TrackLaw(0.0, 0.0, L, params.v_nom_mps, params.a_max_mps2)
+        self._law = TrapezoidalProfile(L, params.v_nom_mps, params.a_max_mps2)
         self._offset = _Offset.zero()
         self._tau = 0.0
         self.s_min_m = 0.0
@@ -378,7 +320,7 @@ class PathFollower:
                 law_p, tau_p, off_p = self._law, self._tau, self._offset
             else:
                 s_proj, _ = path.project(p, self.s_min_m)
-                law_p = TrackLaw(s_proj, float(v @ path.tangent_at(s_proj)), L, v_nom, a_max)
+                law_p = TrapezoidalProfile.from_state(s_proj, float(v @ path.tangent_at(s_proj)), L, v_nom, a_max)
                 tau_p, off_p = 0.0, _Offset.zero()
             rel = dt * np.arange(pr.prediction_cycles * pr.cycle_steps + 1)
             pred_pos = path.point_at(law_p.arc_length_at(tau_p + rel)) + off_p.at(tau_p + rel)

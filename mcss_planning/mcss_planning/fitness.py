@@ -12,7 +12,8 @@ F_obj = L_path + w_col·P_col + w_st·P_st + w_bd·P_bd [+ w_dyn·P_dyn]
 * P_dyn: ∫ penetration into the moving obstacles at the time each sample is reached ds (planners that
   know the obstacles' motion; the time of a spline sample on the executed time law, or the actual stamps of an
   executed trajectory, spec §7). [DESIGN CHOICE] the time of a sample is that of the trapezoidal time law
-  the path is executed with (trapezoid_time_of_arc), not s/v_nom, so the space–time check matches the run.
+  the path is executed with (mcss_core.timelaw.trapezoid_time_of_arc), not s/v_nom, so the space–time
+  check matches the run.
 
 The integrals are sums over samples weighted by their arc length (path.sample_weights), so every
 penalty is in metres × metres-of-path and vanishes exactly on feasible paths: fitness == length then.
@@ -28,6 +29,7 @@ from mcss_core.collision import SystemGeometry
 from mcss_core.config import Scenario
 from mcss_core.geometry import (BodyPenetration, ObstacleSet, Sphere, body_distances, body_penetration_sums,
                                 moving_body_penetration_sums)
+from mcss_core.timelaw import trapezoid_time_of_arc
 
 from .optim.problem import Evaluation, Problem
 from .path import PathEncoding, cumulative_arc_length, polyline_lengths, sample_weights, segment_lengths
@@ -59,24 +61,6 @@ class FitnessTerms:
     min_stability: np.ndarray
     min_static_clearance_m: np.ndarray
     min_dynamic_clearance_m: np.ndarray
-
-
-def trapezoid_time_of_arc(s: np.ndarray, total: np.ndarray, v_nom: float, a_max: float) -> np.ndarray:
-    """Time at which arc length s is reached on a path of length `total` run at the trapezoidal profile
-    of mcss_core.trajectory.time_parametrise (accelerate at a_max to v_nom, cruise, brake), vectorised.
-    Planners that know the moving obstacles' motion use it so that the space–time check matches the
-    time law the path is executed with."""
-    s = np.asarray(s, dtype=float)
-    L = np.broadcast_to(np.asarray(total, dtype=float), s.shape)
-    s_acc = np.minimum(0.5 * v_nom * v_nom / a_max, 0.5 * L)      # distance to reach the peak speed
-    v_peak = np.sqrt(2.0 * a_max * s_acc)
-    t_acc = v_peak / a_max
-    t_cruise = np.where(v_peak > 0, (L - 2.0 * s_acc) / np.maximum(v_peak, 1e-12), 0.0)
-    up = np.sqrt(2.0 * np.clip(s, 0.0, None) / a_max)
-    cruise = t_acc + (s - s_acc) / np.maximum(v_peak, 1e-12)
-    rem = np.clip(L - s, 0.0, None)
-    down = 2.0 * t_acc + t_cruise - np.sqrt(2.0 * rem / a_max)
-    return np.where(s <= s_acc, up, np.where(s <= L - s_acc, cruise, down))
 
 
 class PathFitness:

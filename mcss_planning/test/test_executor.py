@@ -7,9 +7,10 @@ import pytest
 from mcss_core.collision import SystemGeometry
 from mcss_core.config import DynamicObstacle, Scenario, Workspace, load_rig, load_scenario
 from mcss_core.geometry import ObstacleSet, Sphere, body_distances
-from mcss_core.trajectory import TrapezoidalProfile, time_parametrise
+from mcss_core.timelaw import TrapezoidalProfile
+from mcss_core.trajectory import time_parametrise
 
-from mcss_planning.executor import (MODE_DWA, REASONS, TrackLaw, execute_path, execute_with_dynamic_speeds,
+from mcss_planning.executor import (MODE_DWA, REASONS, execute_path, execute_with_dynamic_speeds,
                                     with_dynamic_speeds)
 from mcss_planning.idwa import GlobalPath, IdwaParams
 from mcss_planning.tracking import TrackerParams
@@ -214,13 +215,13 @@ def test_dynamic_speed_helpers():
 
 def test_track_law():
     L = 4.0
-    law = TrackLaw(0.0, 0.0, L, 0.3, 0.5)
+    law = TrapezoidalProfile.from_state(0.0, 0.0, L, 0.3, 0.5)
     prof = TrapezoidalProfile(L, 0.3, 0.5)
     tau = np.linspace(0.0, prof.duration_s + 1.0, 400)
     assert np.allclose(law.arc_length_at(tau), prof.arc_length_at(tau))    # §4.3 trapezoid from rest
     assert law.duration_s == pytest.approx(prof.duration_s)
     for s0, v0 in ((1.0, 0.45), (1.0, 0.1), (3.7, 0.3), (3.95, 0.3)):
-        law = TrackLaw(s0, v0, L, 0.3, 0.5)
+        law = TrapezoidalProfile.from_state(s0, v0, L, 0.3, 0.5)
         h = 1e-3
         t = np.arange(0.0, law.duration_s + 0.5, h)
         s = law.arc_length_at(t)
@@ -231,8 +232,8 @@ def test_track_law():
         acc = np.abs(np.diff(v)) / h
         bound = 0.5 if not law.over_decelerates else v0 ** 2 / (2 * (L - s0))
         assert np.max(acc[np.isfinite(acc)]) <= bound * (1 + 1e-3) + 1e-6
-    assert TrackLaw(3.95, 0.3, L, 0.3, 0.5).over_decelerates              # stop needs 0.09 m > 0.05 m left
-    assert not TrackLaw(3.9, 0.3, L, 0.3, 0.5).over_decelerates
+    assert TrapezoidalProfile.from_state(3.95, 0.3, L, 0.3, 0.5).over_decelerates  # stop needs 0.09 m > 0.05 m left
+    assert not TrapezoidalProfile.from_state(3.9, 0.3, L, 0.3, 0.5).over_decelerates
 
 
 def test_bad_inputs():

@@ -14,8 +14,9 @@ from mcss_core.errors import ErrorCode
 from mcss_core.generator import generate_obstacles
 from mcss_core.geometry import (BodyPenetration, ObstacleSet, body_distances, body_penetration_sums,
                                 moving_body_penetration_sums)
+from mcss_core.timelaw import trapezoid_time_of_arc
 from mcss_core.trajectory import time_parametrise
-from mcss_planning.fitness import PathFitness, trapezoid_time_of_arc
+from mcss_planning.fitness import PathFitness
 from mcss_planning.path import PathEncoding, natural_cubic_spline
 from mcss_planning.planners import PlanRequest, check_endpoints, evaluate_trajectory, make_fitness, plan_global
 from mcss_planning.results import SCHEMA, plan_result_document
