@@ -48,6 +48,8 @@ import numpy as np
 from mcss_core.geometry import ObstacleSet
 from mcss_core.timelaw import TrapezoidalProfile
 from mcss_core.trajectory import Trajectory
+from mcss_core.validation import non_negative, one_of
+from mcss_core.validation import rng as check_rng
 
 from mcss_planning.dwa import DwaParams, dwa_decide
 from mcss_planning.idwa import (MODE_AVOID, MODE_REJOIN, MODE_TRACK, Decision, GlobalPath, IdwaParams,
@@ -192,10 +194,7 @@ def with_dynamic_speeds(scenario, *, speed_mps: Optional[float] = None, scale: O
     (``scale``) (spec §10.4 Fig. 13 sweep). Exactly one of the two must be given."""
     if (speed_mps is None) == (scale is None):
         raise ValueError("with_dynamic_speeds: give exactly one of speed_mps or scale")
-    value = float(speed_mps if speed_mps is not None else scale)
-    if not math.isfinite(value) or value < 0.0:
-        name = "speed_mps" if speed_mps is not None else "scale"
-        raise ValueError(f"{name}: expected a non-negative finite number, got {value!r}")
+    value = non_negative(speed_mps, "speed_mps") if speed_mps is not None else non_negative(scale, "scale")
     dyn = tuple(replace(d, speed_mps=value if speed_mps is not None else d.speed_mps * value)
                 for d in scenario.dynamic_obstacles)
     return replace(scenario, dynamic_obstacles=dyn)
@@ -263,8 +262,7 @@ class PathFollower:
 
     def __init__(self, world: LocalWorld, path: GlobalPath, params: IdwaParams, *, mode: str = "idwa",
                  dwa_params: Optional[DwaParams] = None, goal_m=None):
-        if mode not in EXECUTOR_MODES:
-            raise ValueError(f"mode: expected one of {EXECUTOR_MODES}, got {mode!r}")
+        one_of(mode, "mode", EXECUTOR_MODES)
         if not isinstance(params, IdwaParams):
             raise ValueError(f"params: expected IdwaParams, got {type(params).__name__}")
         self.world, self.path, self.params, self.mode = world, path, params, mode
@@ -437,15 +435,14 @@ def execute_path(scenario, global_path_points, params: Optional[IdwaParams] = No
         dwa_params: for mode 'dwa' (default ``DwaParams.from_idwa(params)``).
         record_decisions: keep every full :class:`Decision` in the step records.
     """
-    if mode not in EXECUTOR_MODES:
-        raise ValueError(f"mode: expected one of {EXECUTOR_MODES}, got {mode!r}")
+    one_of(mode, "mode", EXECUTOR_MODES)
     pr = IdwaParams() if params is None else params
     if not isinstance(pr, IdwaParams):
         raise ValueError(f"params: expected IdwaParams, got {type(pr).__name__}")
     if rng is None and mode != "track_only":
         raise ValueError("rng: a numpy.random.Generator is required for the tracker noise")
-    if rng is not None and not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
+    if rng is not None:
+        check_rng(rng)
     path = GlobalPath(global_path_points)
     _check_endpoint("start", path.start_m, scenario.start_m, pr.goal_tolerance_m)
     _check_endpoint("goal", path.end_m, scenario.goal_m, pr.goal_tolerance_m)

@@ -30,6 +30,7 @@ from mcss_core.config import Scenario
 from mcss_core.geometry import (BodyPenetration, ObstacleSet, Sphere, body_distances, body_penetration_sums,
                                 moving_body_penetration_sums)
 from mcss_core.timelaw import trapezoid_time_of_arc
+from mcss_core.validation import one_of, positive
 
 from .optim.problem import Evaluation, Problem
 from .path import PathEncoding, cumulative_arc_length, polyline_lengths, sample_weights, segment_lengths
@@ -71,10 +72,8 @@ class PathFitness:
                  v_nom_mps: float = 0.3, a_max_mps2: float = 0.5, weights: FitnessWeights = FitnessWeights(),
                  cuboid_divisor: float = 2.0, continuous: bool = True,
                  anchors: Optional[Callable[[np.ndarray], np.ndarray]] = None):
-        if collision_mode not in ("exact", "paper"):
-            raise ValueError(f"collision_mode: expected 'exact' or 'paper', got {collision_mode!r}")
-        if not v_nom_mps > 0:
-            raise ValueError(f"v_nom_mps: expected > 0, got {v_nom_mps}")
+        one_of(collision_mode, "collision_mode", ("exact", "paper"))
+        positive(v_nom_mps, "v_nom_mps")
         self.scenario = scenario
         self.encoding = encoding
         self.collision_mode = collision_mode

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mcss_core.validation import integer
+
 
 @dataclass(frozen=True)
 class PathEncoding:
@@ -22,10 +24,8 @@ class PathEncoding:
     n_samples: int = 100
 
     def __post_init__(self) -> None:
-        if not 1 <= self.n_waypoints <= 8:
-            raise ValueError(f"n_waypoints: expected 1..8, got {self.n_waypoints}")
-        if self.n_samples < 4:
-            raise ValueError(f"n_samples: expected at least 4, got {self.n_samples}")
+        integer(self.n_waypoints, "n_waypoints", ge=1, le=8)
+        integer(self.n_samples, "n_samples", ge=4)
         object.__setattr__(self, "start_m", np.asarray(self.start_m, dtype=float).reshape(3))
         object.__setattr__(self, "goal_m", np.asarray(self.goal_m, dtype=float).reshape(3))
 

@@ -22,6 +22,7 @@ import numpy as np
 from mcss_core.config import Scenario
 from mcss_core.errors import ErrorCode, McssError
 from mcss_core.trajectory import Trajectory, time_parametrise
+from mcss_core.validation import integer, one_of, positive
 
 from .fitness import FitnessTerms, FitnessWeights, PathFitness
 from .optim import Termination, available_algorithms, minimize
@@ -57,16 +58,11 @@ class PlanRequest:
         if self.algorithm not in known:
             raise McssError(ErrorCode.UNKNOWN_PLANNER,
                             f"algorithm: {self.algorithm!r} is not one of {', '.join(known)}")
-        if self.collision_mode not in ("exact", "paper"):
-            raise ValueError(f"collision_mode: expected 'exact' or 'paper', got {self.collision_mode!r}")
-        for name in ("iterations", "population", "n_waypoints", "n_samples"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{name}: expected a positive integer, got {value!r}")
+        one_of(self.collision_mode, "collision_mode", ("exact", "paper"))
+        for name in ("iterations", "population", "n_waypoints", "n_samples"):   # checked, kept as given
+            integer(getattr(self, name), name, ge=1)
         for name in ("v_nom_mps", "a_max_mps2", "dt_s"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"{name}: expected a positive number, got {value!r}")
+            positive(getattr(self, name), name)
         object.__setattr__(self, "algorithm_options", MappingProxyType(dict(self.algorithm_options)))
 
 

@@ -28,14 +28,10 @@ from typing import Sequence, Tuple
 import numpy as np
 
 from mcss_core.geometry import ObstacleSet, point_distances
-from mcss_core.validation import non_negative as _nonneg
-from mcss_core.validation import positive as _positive
+from mcss_core.validation import integer, non_negative, number, positive
+from mcss_core.validation import rng as check_rng
 
 __all__ = ["TrackerParams", "Track", "ObstacleTracker", "PredictedObstacles"]
-
-
-
-
 
 
 @dataclass(frozen=True)
@@ -57,13 +53,11 @@ class TrackerParams:
     max_age_s: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rate_hz", _positive(self.rate_hz, "rate_hz"))
-        object.__setattr__(self, "noise_std_m", _nonneg(self.noise_std_m, "noise_std_m"))
-        object.__setattr__(self, "sensing_radius_m", _positive(self.sensing_radius_m, "sensing_radius_m"))
-        if isinstance(self.window, bool) or int(self.window) != self.window or self.window < 2:
-            raise ValueError(f"window: expected an integer >= 2, got {self.window!r}")
-        object.__setattr__(self, "window", int(self.window))
-        object.__setattr__(self, "max_age_s", _positive(self.max_age_s, "max_age_s"))
+        object.__setattr__(self, "rate_hz", positive(self.rate_hz, "rate_hz"))
+        object.__setattr__(self, "noise_std_m", non_negative(self.noise_std_m, "noise_std_m"))
+        object.__setattr__(self, "sensing_radius_m", positive(self.sensing_radius_m, "sensing_radius_m"))
+        object.__setattr__(self, "window", integer(self.window, "window", ge=2))
+        object.__setattr__(self, "max_age_s", positive(self.max_age_s, "max_age_s"))
 
     @classmethod
     def lab(cls, **overrides) -> "TrackerParams":
@@ -189,11 +183,8 @@ class ObstacleTracker:
         ``dynamic_obstacles``: the scenario's DynamicObstacle objects (true motion, ``position_at``).
         Noise is drawn from ``rng`` (one 3-vector per detected obstacle, in obstacle order).
         """
-        if not isinstance(rng, np.random.Generator):
-            raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
-        t = float(t_s)
-        if not math.isfinite(t):
-            raise ValueError(f"t_s: expected a finite time, got {t_s!r}")
+        check_rng(rng)
+        t = number(t_s, "t_s")
         if t <= self.last_observation_s:
             raise ValueError(f"t_s: observation times must increase (last {self.last_observation_s}, got {t})")
         p = np.asarray(payload_position_m, dtype=float).reshape(3)

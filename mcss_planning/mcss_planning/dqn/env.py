@@ -27,6 +27,7 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from mcss_core.config import Scenario
+from mcss_core.validation import integer
 
 from .features import ACTION_VECTORS, N_ACTIONS, N_DIRECTIONS, STATE_DIM, STAY, DqnEnvParams, SceneBank
 
@@ -60,8 +61,7 @@ class VecNavEnv:
     def __init__(self, scenarios: Sequence[Scenario], n_envs: int, rng: np.random.Generator,
                  params: DqnEnvParams = DqnEnvParams(), fixed: Optional[Sequence[int]] = None,
                  record_paths: bool = False):
-        if isinstance(n_envs, bool) or not isinstance(n_envs, (int, np.integer)) or n_envs < 1:
-            raise ValueError(f"n_envs: expected a positive integer, got {n_envs!r}")
+        integer(n_envs, "n_envs", ge=1)
         self.bank = SceneBank(scenarios, params)
         if fixed is not None:
             fixed = [int(i) for i in fixed]

@@ -31,6 +31,7 @@ from mcss_core.collision import SystemGeometry
 from mcss_core.config import Scenario
 from mcss_core.geometry import ObstacleSet
 from mcss_core.geometry import signed_distance_core  # the exact primitive of §3.2
+from mcss_core.validation import integer, number
 
 #: The 26 unit grid directions, in itertools.product((-1, 0, 1), repeat=3) order without (0, 0, 0).
 DIRECTIONS = np.array([d for d in itertools.product((-1, 0, 1), repeat=3) if any(d)], dtype=float)
@@ -65,17 +66,15 @@ class DqnEnvParams:
     goal_reward: float = 20.0           # terminal
 
     def __post_init__(self):
+        # checked, not converted: to_dict() (the saved model's metadata) keeps the values as given
+        positive_fields = ("step_m", "v_nom_mps", "v_max_mps", "ray_cap_m", "ray_spacing_m", "sense_radius_m",
+                           "goal_radius_m", "proximity_range_m")
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in ("n_dynamic", "max_steps"):
-                if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                    raise ValueError(f"{f.name}: expected a positive integer, got {v!r}")
-            elif isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-                raise ValueError(f"{f.name}: expected a finite number, got {v!r}")
-        for name in ("step_m", "v_nom_mps", "v_max_mps", "ray_cap_m", "ray_spacing_m", "sense_radius_m",
-                     "goal_radius_m", "proximity_range_m"):
-            if not getattr(self, name) > 0:
-                raise ValueError(f"{name}: expected > 0, got {getattr(self, name)!r}")
+                integer(v, f.name, ge=1)
+            else:
+                number(v, f.name, gt=0.0 if f.name in positive_fields else None)
         if self.n_dynamic != 2:
             raise ValueError(f"n_dynamic: the 46-D state of spec §9.1 has 2 moving-obstacle slots, got {self.n_dynamic}")
         if self.ray_spacing_m > self.step_m:

@@ -29,6 +29,7 @@ import torch
 from torch import nn
 
 from mcss_core.config import Scenario
+from mcss_core.validation import integer, number, positive
 
 from .env import GOAL, OUTCOME_NAMES, VecNavEnv
 from .features import N_ACTIONS, STATE_DIM, DqnEnvParams
@@ -61,19 +62,15 @@ class DqnConfig:
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        # checked, not converted: to_dict() (the saved model's metadata) keeps the values as given
         for name in ("total_steps", "buffer_size", "batch_size", "target_update_steps", "eps_decay_steps",
                      "n_envs", "train_every", "eval_every", "threads"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"{name}: expected a positive integer, got {v!r}")
+            integer(getattr(self, name), name, ge=1)
         for name in ("learning_starts", "seed"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-                raise ValueError(f"{name}: expected a non-negative integer, got {v!r}")
-        if not (0.0 < self.gamma < 1.0):
-            raise ValueError(f"gamma: expected a value in (0, 1), got {self.gamma!r}")
-        if not (self.lr > 0 and self.grad_clip_norm > 0):
-            raise ValueError("lr, grad_clip_norm: expected positive numbers")
+            integer(getattr(self, name), name, ge=0)
+        number(self.gamma, "gamma", gt=0.0, lt=1.0)
+        positive(self.lr, "lr")
+        positive(self.grad_clip_norm, "grad_clip_norm")
         if not (0.0 <= self.eps_end <= self.eps_start <= 1.0):
             raise ValueError(f"eps_start/eps_end: expected 0 <= eps_end <= eps_start <= 1, got "
                              f"{self.eps_start}, {self.eps_end}")

@@ -20,6 +20,9 @@ from typing import Any, Callable, ClassVar, Dict, Mapping, Optional, Tuple
 
 import numpy as np
 
+from mcss_core.validation import integer, number
+from mcss_core.validation import rng as check_rng
+
 from .problem import SPACES, BatchEvaluator, Problem, SearchSpace
 
 #: name → "module:class" (resolved lazily; the algorithm modules import this one).
@@ -54,17 +57,11 @@ class Termination:
     target_fitness: Optional[float] = None
 
     def __post_init__(self) -> None:
-        if not _is_int(self.max_iterations) or self.max_iterations < 1:
-            raise ValueError(
-                f"Termination.max_iterations: expected an integer >= 1, got {self.max_iterations!r}")
-        if self.max_evaluations is not None and (not _is_int(self.max_evaluations)
-                                                 or self.max_evaluations < 1):
-            raise ValueError(f"Termination.max_evaluations: expected None or an integer >= 1, "
-                             f"got {self.max_evaluations!r}")
-        if self.target_fitness is not None and (not _is_real(self.target_fitness)
-                                                or not math.isfinite(self.target_fitness)):
-            raise ValueError(
-                f"Termination.target_fitness: expected None or a finite number, got {self.target_fitness!r}")
+        integer(self.max_iterations, "Termination.max_iterations", ge=1)
+        if self.max_evaluations is not None:
+            integer(self.max_evaluations, "Termination.max_evaluations", ge=1)
+        if self.target_fitness is not None:
+            number(self.target_fitness, "Termination.target_fitness")
 
 
 @dataclass(frozen=True, eq=False)
@@ -104,10 +101,6 @@ class OptimResult:
 # --------------------------------------------------------------------------------------------------
 # Options
 # --------------------------------------------------------------------------------------------------
-def _is_int(v: Any) -> bool:
-    return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
-
-
 def _is_real(v: Any) -> bool:
     return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
 
@@ -300,10 +293,8 @@ def minimize(algorithm: str, problem: Problem, termination: Termination, rng: np
         raise ValueError(f"problem: expected a Problem, got {type(problem).__name__}")
     if not isinstance(termination, Termination):
         raise ValueError(f"termination: expected a Termination, got {type(termination).__name__}")
-    if not isinstance(rng, np.random.Generator):
-        raise ValueError(f"rng: expected a numpy.random.Generator, got {type(rng).__name__}")
-    if not _is_int(population) or population < MIN_POPULATION:
-        raise ValueError(f"population: expected an integer >= {MIN_POPULATION}, got {population!r}")
+    check_rng(rng)
+    integer(population, "population", ge=MIN_POPULATION)
     if callback is not None and not callable(callback):
         raise ValueError(f"callback: expected a callable or None, got {callback!r}")
     resolved = resolve_options(cls.name, cls.option_specs, options)

@@ -22,6 +22,8 @@ from typing import Callable, Optional, Tuple, Union
 
 import numpy as np
 
+from mcss_core.validation import number
+
 SPACES = ("unit", "centered")
 
 
@@ -101,14 +103,10 @@ class Problem:
                 f"Problem {self.name!r}: lower must be < upper in every dimension; violated at index {bad}")
         if not callable(self.evaluate):
             raise ValueError(f"Problem {self.name!r}: evaluate: expected a callable, got {self.evaluate!r}")
-        th = self.stability_threshold
-        if isinstance(th, bool) or not isinstance(th, (int, float, np.floating, np.integer)) \
-                or not np.isfinite(th) or not 0.0 < float(th) <= 1.0:
-            raise ValueError(
-                f"Problem {self.name!r}: stability_threshold: expected a number in (0, 1], got {th!r}")
+        th = number(self.stability_threshold, f"Problem {self.name!r}: stability_threshold", gt=0.0, le=1.0)
         object.__setattr__(self, "lower", _readonly(lo))
         object.__setattr__(self, "upper", _readonly(hi))
-        object.__setattr__(self, "stability_threshold", float(th))
+        object.__setattr__(self, "stability_threshold", th)
 
     @property
     def dimension(self) -> int:
