@@ -20,7 +20,7 @@ Critics (each kept in the :class:`~mcss_planning.idwa.Decision` like IDWA's):
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from typing import Optional
 
 import numpy as np
@@ -28,15 +28,15 @@ import numpy as np
 from mcss_core.validation import integer, non_negative, positive
 
 from mcss_planning.idwa import (CriticContext, Decision, HeadingCritic, IdwaParams, LocalWorld, VelocityCritic,
-                                check_fields, check_whole_steps, decision_inputs, horizon_steps, make_decision,
-                                rollout, stop_steps, velocity_window)
+                                WindowPlannerParams, decision_inputs, make_decision, rollout, velocity_window)
+from mcss_planning.param_checks import check_fields, check_whole_steps
 from mcss_planning.tracking import PredictedObstacles
 
 __all__ = ["DwaParams", "ClearanceCritic", "DwaPlanner", "dwa_decide"]
 
 
 @dataclass(frozen=True)
-class DwaParams:
+class DwaParams(WindowPlannerParams):
     """DWA baseline parameters; dynamics and horizon as IDWA's §6.1 defaults (:meth:`from_idwa`)."""
 
     dt_s: float = 0.1
@@ -68,17 +68,6 @@ class DwaParams:
     @classmethod
     def lab(cls, **overrides) -> "DwaParams":
         return cls.from_idwa(IdwaParams.lab(), **overrides)
-
-    def replace(self, **changes) -> "DwaParams":
-        return replace(self, **changes)
-
-    @property
-    def n_horizon(self) -> int:
-        return horizon_steps(self.horizon_s, self.dt_s)
-
-    @property
-    def n_stop(self) -> int:
-        return stop_steps(self.horizon_s, self.dt_s, self.v_max_mps, self.a_max_mps2)
 
 
 @dataclass(frozen=True)

@@ -31,6 +31,8 @@ from mcss_core.geometry import ObstacleSet, point_distances
 from mcss_core.validation import integer, non_negative, number, positive
 from mcss_core.validation import rng as check_rng
 
+from mcss_planning.param_checks import check_fields
+
 __all__ = ["TrackerParams", "Track", "ObstacleTracker", "PredictedObstacles"]
 
 
@@ -53,11 +55,9 @@ class TrackerParams:
     max_age_s: float = 1.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rate_hz", positive(self.rate_hz, "rate_hz"))
-        object.__setattr__(self, "noise_std_m", non_negative(self.noise_std_m, "noise_std_m"))
-        object.__setattr__(self, "sensing_radius_m", positive(self.sensing_radius_m, "sensing_radius_m"))
-        object.__setattr__(self, "window", integer(self.window, "window", ge=2))
-        object.__setattr__(self, "max_age_s", positive(self.max_age_s, "max_age_s"))
+        check_fields(self, ("rate_hz", "sensing_radius_m", "max_age_s"), positive)
+        check_fields(self, ("noise_std_m",), non_negative)
+        check_fields(self, ("window",), integer, ge=2)
 
     @classmethod
     def lab(cls, **overrides) -> "TrackerParams":

@@ -7,7 +7,7 @@ from .critics import (CriticContext, CriticScore, DynamicClearanceCritic, Headin
                       VelocityCritic, score_candidates)
 from .decision import Decision, make_decision
 from .global_path import GlobalPath
-from .params import IdwaParams, check_fields, check_whole_steps, horizon_steps, stop_steps
+from .params import IdwaParams, WindowPlannerParams, horizon_steps, stop_steps
 from .planner import MODE_AVOID, MODE_REJOIN, MODE_TRACK, IdwaPlanner, decision_inputs
 from .rollout import Rollout, Scene, rollout, rollout_core, rollout_parts, scene_at, window_centre_path
 from .target import LocalTarget, escape_target, fibonacci_sphere, lookahead_point, select_local_target
@@ -21,7 +21,7 @@ __all__ = [
     "velocity_window", "rollout", "score_candidates", "make_decision", "select_local_target",
     "escape_target", "proximity_speed_limit",
     # building blocks shared with the DWA baseline and the executor
-    "horizon_steps", "stop_steps", "check_fields", "check_whole_steps", "decision_inputs", "lookahead_point",
+    "WindowPlannerParams", "horizon_steps", "stop_steps", "decision_inputs", "lookahead_point",
     "window_axes", "window_from_axes", "Scene", "scene_at", "window_centre_path", "rollout_parts",
     "rollout_core", "KernelObstacles", "body_parameters", "grid_clearances", "point_clearances",
 ]

@@ -1,33 +1,20 @@
 """IDWA parameters (spec §6.1 table; §6.2–§6.5 design choices) and the step counts of a window planner.
 
 :class:`IdwaParams` holds every number of the IDWA pipeline with the paper-simulation defaults
-(:meth:`IdwaParams.lab` for the laboratory rig, §1.3). :func:`horizon_steps` / :func:`stop_steps` are
-shared with the DWA baseline (:mod:`mcss_planning.dwa`), as are :func:`check_fields` and
-:func:`check_whole_steps`, which validate a frozen parameter dataclass with :mod:`mcss_core.validation`.
+(:meth:`IdwaParams.lab` for the laboratory rig, §1.3). :func:`horizon_steps` / :func:`stop_steps` and
+the :class:`WindowPlannerParams` base (replace, n_horizon, n_stop) are shared with the DWA baseline
+(:mod:`mcss_planning.dwa`).
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Callable, Iterable
 
 from mcss_core.validation import boolean, integer, non_negative, number, positive
 
-__all__ = ["IdwaParams", "horizon_steps", "stop_steps", "check_fields", "check_whole_steps"]
+from mcss_planning.param_checks import check_fields, check_whole_steps
 
-
-def check_fields(obj, names: Iterable[str], check: Callable, **bounds) -> None:
-    """Replace each named field of the frozen dataclass ``obj`` by ``check(value, name, **bounds)``
-    (a :mod:`mcss_core.validation` function: the checked, converted value or a ValueError naming it)."""
-    for name in names:
-        object.__setattr__(obj, name, check(getattr(obj, name), name, **bounds))
-
-
-def check_whole_steps(span_s: float, dt_s: float, field: str) -> None:
-    """``span_s`` must be a whole number of ``dt_s`` steps (within 1e-6 of a step)."""
-    steps = span_s / dt_s
-    if abs(steps - round(steps)) > 1e-6:
-        raise ValueError(f"{field}: must be a whole number of dt_s steps, got {span_s} / {dt_s}")
+__all__ = ["IdwaParams", "WindowPlannerParams", "horizon_steps", "stop_steps"]
 
 
 def horizon_steps(horizon_s: float, dt_s: float) -> int:
@@ -40,8 +27,26 @@ def stop_steps(horizon_s: float, dt_s: float, v_max_mps: float, a_max_mps2: floa
     return max(horizon_steps(horizon_s, dt_s), int(math.ceil(v_max_mps / (a_max_mps2 * dt_s) - 1e-9)))
 
 
+class WindowPlannerParams:
+    """What the parameter sets of the window planners (IDWA, DWA) derive from their fields ``dt_s``,
+    ``horizon_s``, ``v_max_mps`` and ``a_max_mps2`` (a base of frozen dataclasses)."""
+
+    def replace(self, **changes):
+        return replace(self, **changes)
+
+    @property
+    def n_horizon(self) -> int:
+        """Prediction steps J = T_p / Δt (15)."""
+        return horizon_steps(self.horizon_s, self.dt_s)
+
+    @property
+    def n_stop(self) -> int:
+        """Steps checked for V_a: max(J, ceil(v_max / (a_max·Δt))) — a stop from v_max fits in them."""
+        return stop_steps(self.horizon_s, self.dt_s, self.v_max_mps, self.a_max_mps2)
+
+
 @dataclass(frozen=True)
-class IdwaParams:
+class IdwaParams(WindowPlannerParams):
     """IDWA parameters (spec §6.1 table, defaults of the paper simulation; :meth:`lab` for §1.3).
 
     Spec §6.1: ``dt_s`` Δt, ``cycle_s`` E, ``horizon_s`` T_p, ``v_max_mps``, ``a_max_mps2``, ``n_v``,
@@ -138,19 +143,6 @@ class IdwaParams:
                   stuck_speed_mps=0.02 * k)
         kw.update(overrides)
         return cls(**kw)
-
-    def replace(self, **changes) -> "IdwaParams":
-        return replace(self, **changes)
-
-    @property
-    def n_horizon(self) -> int:
-        """Prediction steps J = T_p / Δt (15)."""
-        return horizon_steps(self.horizon_s, self.dt_s)
-
-    @property
-    def n_stop(self) -> int:
-        """Steps checked for V_a: max(J, ceil(v_max / (a_max·Δt))) — a stop from v_max fits in them."""
-        return stop_steps(self.horizon_s, self.dt_s, self.v_max_mps, self.a_max_mps2)
 
     @property
     def cycle_steps(self) -> int:
