@@ -16,6 +16,19 @@ def _plt():
     return plt
 
 
+def _save_log_plot(plt, fig, ax, path: Path, xlabel: str, ylabel: str, title: str) -> None:
+    """Log-scale y axis, labels, grid and legend; written to ``path`` and closed."""
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def convergence(records_by_label: Dict[str, List[Dict]], path: Path, title: str) -> None:
     """Fig. 11: mean best-so-far fitness against iteration, log scale."""
     plt = _plt()
@@ -27,15 +40,7 @@ def convergence(records_by_label: Dict[str, List[Dict]], path: Path, title: str)
         n = min(len(c) for c in curves)
         mean = np.mean([c[:n] for c in curves], axis=0)
         ax.plot(np.arange(1, n + 1), mean, label=label)
-    ax.set_yscale("log")
-    ax.set_xlabel("iteration")
-    ax.set_ylabel("mean best-so-far fitness F_obj (m)")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save_log_plot(plt, fig, ax, path, "iteration", "mean best-so-far fitness F_obj (m)", title)
 
 
 def per_run_fitness(records_by_label: Dict[str, List[Dict]], path: Path, title: str) -> None:
@@ -44,15 +49,7 @@ def per_run_fitness(records_by_label: Dict[str, List[Dict]], path: Path, title: 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     for label, recs in records_by_label.items():
         ax.plot(np.arange(1, len(recs) + 1), [r["fitness"] for r in recs], ".-", ms=3, lw=0.6, label=label)
-    ax.set_yscale("log")
-    ax.set_xlabel("run")
-    ax.set_ylabel("final fitness F_obj of the executed path (m)")
-    ax.set_title(title)
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save_log_plot(plt, fig, ax, path, "run", "final fitness F_obj of the executed path (m)", title)
 
 
 def _draw_obstacles(ax3, ax2, shapes, color="0.55"):

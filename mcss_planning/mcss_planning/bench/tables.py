@@ -55,6 +55,16 @@ def _group(records, key=("scenario", "label")):
     return out
 
 
+def _run_labelled(out_dir: Path, tasks, jobs: int):
+    """Run the tasks (each record labelled by its algorithm): (records, elapsed s, groups)."""
+    _prepare(out_dir)
+    t0 = time.perf_counter()
+    recs = run_tasks(tasks, jobs)
+    for r in recs:
+        r["label"] = r["algorithm"]
+    return recs, time.perf_counter() - t0, _group(recs)
+
+
 def _header(title: str, runs: int, cmd: str, elapsed: float) -> List[str]:
     return [f"# {title}", "", f"Command: `{cmd}` ({runs} runs per cell, {elapsed:.0f} s in all). {machine_line()}.",
             ""]
@@ -65,13 +75,7 @@ def table4(runs: int = 100, jobs: int = 1, out_dir: Path = Path("docs"), algorit
            cmd: str = "mcss bench table4 --static") -> Dict:
     """Table 4 of the paper: per scenario and algorithm, mean/std fitness of the executed trajectory
     (F_obj with P_dyn on), minimum length, mean runtime, runs with collisions, success rate."""
-    _prepare(out_dir)
-    t0 = time.perf_counter()
-    recs = run_tasks(_tasks(scenarios, algorithms, runs), jobs)
-    for r in recs:
-        r["label"] = r["algorithm"]
-    elapsed = time.perf_counter() - t0
-    groups = _group(recs)
+    recs, elapsed, groups = _run_labelled(out_dir, _tasks(scenarios, algorithms, runs), jobs)
     if tuple(algorithms) == GLOBAL:
         scope = " (global planners only)"
     elif set(algorithms) >= set(GLOBAL) | {"sdbo-idwa", "dqn"}:
@@ -122,13 +126,7 @@ def table2(runs: int = 100, jobs: int = 1, out_dir: Path = Path("docs"),
            cmd: str = "mcss bench table2") -> Dict:
     """Table 2: environment size against runtime (and success)."""
     envs = ("scenario1", "env_8x8x9", "env_10x10x9")
-    _prepare(out_dir)
-    t0 = time.perf_counter()
-    recs = run_tasks(_tasks(envs, algorithms, runs), jobs)
-    for r in recs:
-        r["label"] = r["algorithm"]
-    elapsed = time.perf_counter() - t0
-    groups = _group(recs)
+    recs, elapsed, groups = _run_labelled(out_dir, _tasks(envs, algorithms, runs), jobs)
     lines = _header("Table 2: environment size against runtime", runs, f"{cmd} --runs {runs}", elapsed)
     lines += ["| environment | " + " | ".join(f"{LABELS.get(a, a)} mean / median runtime (s), success"
                                              for a in algorithms) + " | paper (MATLAB s) |",
