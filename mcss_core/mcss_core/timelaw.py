@@ -88,7 +88,8 @@ class TrapezoidalProfile:
             d13 = 0.5 * (v0 + vp) * t1 + 0.5 * vp * t3                    # distance of phases 1 and 3
             t2 = np.where(regular, (rem - d13) / vp, 0.0)                  # cruise (a rounding residue < 0 kept)
         phases = dict(_length=length, _s0=s0, _v0=v0, _lo=np.minimum(s0, length), _moving=moving, _vp=vp,
-                      _a1=a1, _a3=a3, _t1=t1, _t3=t3, _T=t1 + t3 + t2, _a=np.asarray(a), _s1=s0 + v0 * t1 + 0.5 * a1 * t1 * t1)
+                      _a=np.asarray(a), _a1=a1, _a3=a3, _t1=t1, _t3=t3, _T=t1 + t3 + t2,
+                      _s1=s0 + v0 * t1 + 0.5 * a1 * t1 * t1)                # arc length where phase 1 ends
         for name, arr in phases.items():
             arr = np.array(arr)
             arr.setflags(write=False)
