@@ -46,6 +46,7 @@ from mcss_core import validation as val
 from mcss_core.config import Scenario
 from mcss_core.errors import ErrorCode, McssError
 from mcss_core.geometry import ObstacleSet
+from mcss_core.world import World
 
 __all__ = ["MissionParams", "Outcome", "MissionMonitor", "DECISION_EVENTS", "FINISH_REASONS"]
 
@@ -117,9 +118,9 @@ class MissionMonitor:
         self.params = MissionParams() if params is None else params
         self.planners = tuple(planners)
         self.n = self.rig.n_robots
-        shapes = list(scenario.static_obstacles)
-        self.static = ObstacleSet.from_shapes(shapes) if shapes else ObstacleSet.empty()
-        self.geometry = col.SystemGeometry.from_rig(self.rig)
+        self.world = World(scenario)
+        self.static = self.world.static
+        self.geometry = self.world.geometry
         self._lock = threading.Lock()
         self.busy = False
         self.status_state: Optional[str] = None  # supervision.STATES name; None = no status yet
@@ -190,7 +191,7 @@ class MissionMonitor:
             run.length += float(np.linalg.norm(H - run.last_p))
         run.last_p = H.copy()
         if np.all(np.isfinite(q)):
-            obs = ObstacleSet.concatenate([self.static, dyn]) if dyn.n_obstacles else self.static
+            obs = self.world.static_with(dyn)
             if obs.n_obstacles:
                 P = kin.forward_kinematics_rig(self.rig, q)
                 A = H + self.rig.attachment_offsets_m

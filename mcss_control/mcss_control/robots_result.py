@@ -10,8 +10,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from mcss_core.collision import SystemGeometry, dynamic_clearances, system_clearances
-from mcss_core.geometry import ObstacleSet
+from mcss_core.world import World
 
 from .coordination import CoordinationParams, CoordinationResult, coordinate
 
@@ -38,18 +37,12 @@ def coordinate_plan(scenario, trajectory, algorithm: str, seed: int, iterations:
 
 def robots_document(scenario, res: CoordinationResult) -> Dict:
     """The `robots`, `tensions_n` and `coordination` entries of mcss.plan_result/1."""
-    geom = SystemGeometry.from_rig(scenario.rig)
     t = res.t_s
-    static = ObstacleSet.from_shapes(scenario.static_obstacles)
     n = res.ends_m.shape[1]
     attach = np.asarray(res.attachments_m, dtype=float)
     if attach.ndim == 2:  # lumped: one attachment point per sample, shared by every cable
         attach = np.repeat(attach[:, None, :], n, axis=1)
-    if scenario.dynamic_obstacles:
-        clr = dynamic_clearances(t, res.object_positions_m, res.ends_m, attach,
-                                 scenario.dynamic_obstacles, geom, "exact", static_obstacles=static)
-    else:
-        clr = system_clearances(res.object_positions_m, res.ends_m, attach, static, geom, "exact")
+    clr = World(scenario).clearances(t, res.object_positions_m, res.ends_m, attach)
     events = element_events(t, clr.cable_clearance_m, "cable") + element_events(t, clr.end_clearance_m, "end")
     tmin, tmax = scenario.rig.tension_limits_n
     T = res.tensions_n

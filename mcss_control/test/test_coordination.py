@@ -15,7 +15,8 @@ from hypothesis import strategies as hs
 from mcss_control import coordination as co
 from mcss_control.coordination.fast_statics import stability3, tensions3
 from mcss_control.coordination.joint_limits import joint_violation
-from mcss_control.coordination.problem import RobotEndProblem, obstacles_at
+from mcss_control.coordination.problem import RobotEndProblem
+from mcss_core.world import World
 from mcss_core import collision as col
 from mcss_core import kinematics as kin
 from mcss_core import stability as sb
@@ -287,7 +288,7 @@ def test_reported_fitness_matches_reference_implementation(paper_run, scen1):
 
 
 def _problem_for(scenario, result, params=co.CoordinationParams(), stability=True):
-    obstacles = obstacles_at(scenario, result.t_s)
+    obstacles = World(scenario).obstacles_at(result.t_s)
     return RobotEndProblem(scenario.rig, obstacles, result.t_s, result.object_positions_m,
                            result.object_accelerations_mps2, result.nominal_ends_m, params, stability)
 

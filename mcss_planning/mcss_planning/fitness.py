@@ -21,13 +21,13 @@ penalty is in metres × metres-of-path and vanishes exactly on feasible paths: f
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Optional
+from typing import Callable, Optional, Union
 
 import numpy as np
 
-from mcss_core.collision import SystemGeometry
+from mcss_core.world import World
 from mcss_core.config import Scenario
-from mcss_core.geometry import (BodyPenetration, ObstacleSet, Sphere, body_distances, body_penetration_sums,
+from mcss_core.geometry import (BodyPenetration, Sphere, body_distances, body_penetration_sums,
                                 moving_body_penetration_sums)
 from mcss_core.timelaw import trapezoid_time_of_arc
 from mcss_core.validation import one_of, positive
@@ -67,13 +67,15 @@ class FitnessTerms:
 class PathFitness:
     """F_obj for a scenario; `problem()` wraps it as an optimiser Problem over the waypoint vector."""
 
-    def __init__(self, scenario: Scenario, encoding: PathEncoding, *, collision_mode: str = "exact",
+    def __init__(self, scenario: Union[Scenario, World], encoding: PathEncoding, *, collision_mode: str = "exact",
                  stability: Optional[StabilityFn] = None, include_dynamic: bool = False,
                  v_nom_mps: float = 0.3, a_max_mps2: float = 0.5, weights: FitnessWeights = FitnessWeights(),
                  cuboid_divisor: float = 2.0, continuous: bool = True,
                  anchors: Optional[Callable[[np.ndarray], np.ndarray]] = None):
         one_of(collision_mode, "collision_mode", ("exact", "paper"))
         positive(v_nom_mps, "v_nom_mps")
+        self.world = scenario if isinstance(scenario, World) else World(scenario)
+        scenario = self.world.scenario
         self.scenario = scenario
         self.encoding = encoding
         self.collision_mode = collision_mode
@@ -85,15 +87,15 @@ class PathFitness:
         self.anchors = anchors
         self.weights = weights
         self.cuboid_divisor = cuboid_divisor
-        self.geometry = SystemGeometry.from_rig(scenario.rig)
+        self.geometry = self.world.geometry
         self.body = self.geometry.object_body
         self.margin_m = scenario.rig.safety_margin_m
         rig = scenario.rig
         self._attach = np.asarray(rig.attachment_offsets_m, dtype=float)[0]
         self._cable_size = float(rig.cable.radius_m) + self.margin_m
         self._end_body = Sphere((0.0, 0.0, 0.0), float(rig.robot_end_radius_m))
-        self.static = ObstacleSet.from_shapes(scenario.static_obstacles)
-        self._moving = ObstacleSet.from_shapes([d.shape for d in scenario.dynamic_obstacles])
+        self.static = self.world.static
+        self._moving = self.world.dynamic_template
         self.lo = np.asarray(scenario.workspace.min_m, dtype=float)
         self.hi = np.asarray(scenario.workspace.max_m, dtype=float)
         # The workspace floor (z = min z) is physical: the payload's lowest point keeps s_th above it
@@ -128,7 +130,7 @@ class PathFitness:
         if not self.scenario.dynamic_obstacles:
             return np.full(pts.shape[:-1], np.inf)
         flat_t = t.reshape(-1)
-        refs = np.stack([d.position_at(flat_t) for d in self.scenario.dynamic_obstacles], axis=1)
+        refs = self.world.dynamic_reference_points(flat_t)
         moving = self._moving.at_positions(refs)  # (T, n, 3) centres
         d = body_distances(pts.reshape(-1, 1, 3), self.body, moving, self.collision_mode,
                            self.cuboid_divisor)  # (T, 1, n)
@@ -184,7 +186,7 @@ class PathFitness:
             else:
                 t = np.asarray(times_s, float)
             t = t.reshape(H.shape[:2])
-            refs = np.stack([d.position_at(t.reshape(-1)) for d in self.scenario.dynamic_obstacles], axis=1)
+            refs = self.world.dynamic_reference_points(t.reshape(-1))
             dpen = moving_body_penetration_sums(H.reshape(-1, 3), self.body, self._moving, refs,
                                                 self.margin_m, self.collision_mode,
                                                 self.cuboid_divisor).reshape(H.shape[:2])

@@ -161,7 +161,7 @@ def _events(times: np.ndarray, clearance: np.ndarray, names) -> Tuple[CollisionE
 def evaluate_trajectory(scenario: Scenario, trajectory: Trajectory, fitness: PathFitness,
                         goal_tolerance_m: float = 0.05) -> ExecutedEvaluation:
     """Score an executed trajectory: F_obj with P_dyn on at its time stamps, exact collisions."""
-    from mcss_core.geometry import ObstacleSet, body_distances
+    from mcss_core.geometry import body_distances
 
     H = trajectory.positions_m
     t = trajectory.t_s
@@ -170,14 +170,13 @@ def evaluate_trajectory(scenario: Scenario, trajectory: Trajectory, fitness: Pat
     body = fitness.body
     cols, names = [], []
     if scenario.static_obstacles:
-        static = ObstacleSet.from_shapes(scenario.static_obstacles)
-        cols.append(body_distances(H, body, static, "exact") - margin)
+        cols.append(body_distances(H, body, fitness.world.static, "exact") - margin)
         names += [f"static[{i}]" for i in range(len(scenario.static_obstacles))]
     cols.append((H[:, 2] - fitness.floor_z_m)[:, None])  # the floor is a physical surface
     names.append("floor")
     n_static = len(names)
     if scenario.dynamic_obstacles:
-        moving = ObstacleSet.from_dynamic(scenario.dynamic_obstacles, t)
+        moving = fitness.world.dynamic_at(t)
         cols.append(body_distances(H[:, None, :], body, moving, "exact")[:, 0, :] - margin)
         names += [d.id for d in scenario.dynamic_obstacles]
     clear = np.concatenate(cols, axis=1)

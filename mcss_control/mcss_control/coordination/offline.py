@@ -57,7 +57,7 @@ The cost function, its n = 3 fast paths and the collision broad phase: :mod:`.pr
 from __future__ import annotations
 
 import time
-from typing import Optional
+from typing import Optional, Union
 
 import numpy as np
 
@@ -69,33 +69,24 @@ from mcss_core import trajectory as trj
 from mcss_core import validation as val
 from mcss_core.config import Scenario
 from mcss_core.errors import ErrorCode, McssError
-from mcss_core.geometry import ObstacleSet
+from mcss_core.world import World
 from mcss_planning.optim import Termination, minimize
 
 from .params import ALGORITHMS, CoordinationParams, check_rig_lumped
-from .problem import RobotEndProblem, obstacles_at
+from .problem import RobotEndProblem
 from .results import CoordinationResult
 from .sampling import fill_nominal, nominal_placement, resample_object_trajectory
 
 __all__ = ["coordinate"]
 
 
-def _final_checks(scenario: Scenario, t, H, A, P, geometry):
-    """Exact clearances of payload, cables and ends at the sample times (static + moving)."""
-    att = np.broadcast_to(A[:, None, :], P.shape)
-    static = ObstacleSet.from_shapes(scenario.static_obstacles)
-    if scenario.dynamic_obstacles:
-        return col.dynamic_clearances(t, H, P, att, scenario.dynamic_obstacles, geometry, "exact",
-                                      static_obstacles=static)
-    return col.system_clearances(H, P, att, static, geometry, "exact")
-
-
-def coordinate(scenario: Scenario, object_trajectory: trj.Trajectory, algorithm: str = "sdbo",
+def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajectory, algorithm: str = "sdbo",
                rng: Optional[np.random.Generator] = None, *, iterations: int = 100, population: int = 30,
                params: CoordinationParams = CoordinationParams()) -> CoordinationResult:
     """Force–position coordination of an executed payload trajectory (spec §8; see the module docstring).
 
-    scenario: rig and obstacles (static, and moving ones evaluated at the sample times).
+    scenario: a Scenario or its :class:`mcss_core.world.World` (rig and obstacles, static and moving ones
+        evaluated at the sample times); a Scenario is made a World once here.
     object_trajectory: time-stamped payload centre positions (≥ 2 samples).
     algorithm: 'pso', 'dbo', 'idbo', 'sdbo' (``mcss_planning.optim``) or 'nominal' (no optimisation).
     rng: numpy Generator, the only source of randomness (required unless algorithm is 'nominal').
@@ -105,8 +96,11 @@ def coordinate(scenario: Scenario, object_trajectory: trj.Trajectory, algorithm:
     nominal placement exists; per-sample infeasibility is reported in the result, never hidden.
     """
     t_start = time.perf_counter()
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"scenario: expected a mcss_core.config.Scenario, got {type(scenario).__name__}")
+    if isinstance(scenario, Scenario):
+        scenario = World(scenario)
+    if not isinstance(scenario, World):
+        raise ValueError(f"scenario: expected a mcss_core.config.Scenario or World, got {type(scenario).__name__}")
+    world = scenario
     if not isinstance(params, CoordinationParams):
         raise ValueError(f"params: expected CoordinationParams, got {type(params).__name__}")
     if not isinstance(algorithm, str) or algorithm.lower() not in ALGORITHMS:
@@ -116,7 +110,7 @@ def coordinate(scenario: Scenario, object_trajectory: trj.Trajectory, algorithm:
         val.rng(rng, "rng")
         val.integer(iterations, "iterations", ge=1)
         val.integer(population, "population", ge=5)
-    rig = scenario.rig
+    rig = world.rig
     check_rig_lumped(rig)
     L = float(rig.cable.length_m)
 
@@ -141,7 +135,7 @@ def coordinate(scenario: Scenario, object_trajectory: trj.Trajectory, algorithm:
 
     # 3. optimisation of the offsets
     t_opt = time.perf_counter()
-    obstacles = obstacles_at(scenario, t)
+    obstacles = world.obstacles_at(t)
     problem = RobotEndProblem(rig, obstacles, t, H, acc, P0, params, with_stability=(algorithm == "sdbo"))
     D = 3 * problem.M * problem.n
     zero = np.zeros((1, D))
@@ -175,9 +169,9 @@ def coordinate(scenario: Scenario, object_trajectory: trj.Trajectory, algorithm:
     tr = st.tensions(P, A[:, None, :], rig.object.mass_kg, rig.tension_limits_n, acc, rig.gravity_mps2)
     ten_reason = tuple(str(r) for r in tr.reason)
     stability = float(np.min(sb.stability_factor(H, P, tr.tensions_n, rig.tension_limits_n, A).sc))
-    geometry = col.SystemGeometry.from_rig(rig)
-    clr = _final_checks(scenario, t, H, A, P, geometry)
-    nom_clr = _final_checks(scenario, t, H, A, P0, geometry)
+    att = np.broadcast_to(A[:, None, :], P.shape)
+    clr = world.clearances(t, H, P, att)  # exact Eq. 7 clearances at the sample times (static + moving)
+    nom_clr = world.clearances(t, H, P0, att)
     seps = col.robot_separation(P)
     cable_hit = clr.cable_clearance_m < 0.0
     end_hit = clr.end_clearance_m < 0.0

@@ -13,7 +13,6 @@ Tests check every fast path against the reference functions. Pure.
 """
 from __future__ import annotations
 
-from typing import Optional
 
 import numpy as np
 
@@ -21,7 +20,7 @@ from mcss_core import collision as col
 from mcss_core import geometry as geom
 from mcss_core import stability as sb
 from mcss_core import statics as st
-from mcss_core.config import RigConfig, Scenario
+from mcss_core.config import RigConfig
 from mcss_core.geometry import ObstacleSet
 from mcss_planning.optim import Evaluation, Problem
 
@@ -30,20 +29,10 @@ from .joint_limits import JointLimits, joint_violation
 from .params import CoordinationParams
 from .sampling import offset_basis
 
-__all__ = ["RobotEndProblem", "obstacles_at"]
+__all__ = ["RobotEndProblem"]
 
 _TWO_PI = 2.0 * np.pi
 _BROAD_EPS_M = 1e-6  # slack of the collision broad phase (rounding)
-
-
-def obstacles_at(scenario: Scenario, times: np.ndarray, extra: Optional[ObstacleSet] = None) -> ObstacleSet:
-    """Static obstacles and moving ones at `times` (batched (n_s,) when any moves)."""
-    static = ObstacleSet.from_shapes(scenario.static_obstacles)
-    if extra is not None:
-        static = ObstacleSet.concatenate([static, extra])
-    if scenario.dynamic_obstacles:
-        return col.dynamic_obstacle_set(scenario.dynamic_obstacles, times, static)
-    return static
 
 
 def _segment_point_distance(a, b, c):

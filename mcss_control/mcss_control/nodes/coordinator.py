@@ -33,7 +33,7 @@ from mcss_control.coordination import solve_configuration
 from mcss_control.coordination.interpolation import CommandInterpolator
 from mcss_control.coordination.online import OnlineCoordinator, OnlineParams
 from mcss_core.errors import ErrorCode
-from mcss_core.geometry import ObstacleSet
+from mcss_core.world import World
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import COORDINATOR_PARAMS
 from mcss_core.params import dataclass_values
@@ -56,8 +56,7 @@ class Coordinator(Node):
         self.speeds = None
         self.n = self.rig.n_robots
         self.q_meas = np.full((self.n, 3), np.nan)
-        self.static = ObstacleSet.from_shapes(self.scenario.static_obstacles) if self.scenario.static_obstacles \
-            else ObstacleSet.empty()
+        self.static = World(self.scenario).static
         self.moving = False
         self.last_setpoint_s = None
         self.last_t_rel = None

@@ -24,7 +24,7 @@ from std_srvs.srv import Trigger
 
 from mcss_ros import conversions as cv
 from mcss_control.supervision import STATES, Supervisor, SupervisorParams
-from mcss_core.geometry import ObstacleSet
+from mcss_core.world import World
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import SUPERVISOR_PARAMS
 from mcss_core.params import dataclass_values
@@ -45,8 +45,7 @@ class SupervisorNode(Node):
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         rate = v["rate_hz"]
-        static = ObstacleSet.from_shapes(self.scenario.static_obstacles) if self.scenario.static_obstacles \
-            else ObstacleSet.empty()
+        static = World(self.scenario).static
         self.core = Supervisor(self.rig, static, params, start_s=self._now_s(),
                                watch_obstacles=bool(self.scenario.dynamic_obstacles))
         self.status_pub = self.create_publisher(SystemStatus, "system_status", cv.qos("system_status"))
