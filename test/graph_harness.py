@@ -54,6 +54,7 @@ class RunningGraph:
     """`mcss bringup` in its own process group; :meth:`stop` sends SIGINT like Ctrl-C."""
 
     def __init__(self, workdir: Path, extra_args: Optional[List[str]] = None, record: bool = False):
+        self.extra_args = list(extra_args or [])
         self.workdir = Path(workdir)
         self.log_dir = self.workdir / "logs"
         self.truth = self.workdir / "truth.jsonl"
@@ -121,9 +122,9 @@ class RunningGraph:
 
 
 @contextlib.contextmanager
-def graph_and_client(workdir: Path, record: bool = False):
+def graph_and_client(workdir: Path, record: bool = False, extra_args: Optional[List[str]] = None):
     """A ready graph on the fake rig and a client of it; both stopped at the end."""
-    g = RunningGraph(workdir, record=record)
+    g = RunningGraph(workdir, extra_args=extra_args, record=record)
     try:
         g.wait_ready()
     except Exception:
@@ -157,6 +158,7 @@ class GraphClient:
         self.status_log: list = []  # (arrival time.monotonic(), state_name, active_faults)
         self.last_feedback: list = []
         self.diagnostics: list = []  # (arrival, check name, level as int)
+        self.diag_values: dict = {}  # check name -> its latest key/values
         from diagnostic_msgs.msg import DiagnosticArray
         self.node.create_subscription(DiagnosticArray, "/diagnostics", self._on_diag, cv.qos("/diagnostics"))
         self.node.create_subscription(CableTensions, "tensions",
@@ -176,6 +178,7 @@ class GraphClient:
         for st in m.status:
             lvl = st.level if isinstance(st.level, int) else int.from_bytes(st.level, "little")
             self.diagnostics.append((now, st.name, lvl))
+            self.diag_values[st.name] = {kv.key: kv.value for kv in st.values}
 
     def _on_status(self, m) -> None:
         self.status = m

@@ -7,7 +7,13 @@
     rig: ""                       # "" = the scenario's own rig; else a shipped rig name or a path
     udp_base_port: 47800          # loopback UDP port plan, see mcss_core.graph.UdpPorts
     device_host: 127.0.0.1        # where the devices (fake rig or real cards) listen
-    stale_after_s: 0.5            # a sensor stream older than this is stale (drivers, supervisor)
+    # the device stream rates (the fake rig emulates them; real devices are configured to them). Every
+    # freshness window follows from them: 3 periods + 0.2 s of jitter measured under load (mcss_core.freshness)
+    joint_state_rate_hz: 20.0     # every motion card's JOINT_STATE
+    tension_rate_hz: 50.0         # every DAQ channel's TENSION_READING
+    object_rate_hz: 20.0          # the object tracker
+    obstacle_rate_hz: 20.0        # the obstacle tracker
+    dt_s: 0.1                     # control period (spec §6.1 Δt): the local planner's object_setpoint rate = 1/dt_s
 
 /**/global_planner:
   ros__parameters:
@@ -23,7 +29,6 @@
 
 /**/local_planner:
   ros__parameters:
-    dt_s: 0.1                     # control period (spec §6.1 Δt); object_setpoint rate = 1/dt_s
     cycle_s: 0.5                  # IDWA cycle E
     v_max_mps: 0.5
     a_max_mps2: 0.5
@@ -62,6 +67,7 @@
     max_link_loss: 0.1            # motion-card frames lost (over 2 s) that is a fault
     max_link_delay_s: 0.25        # extra delay of motion-card frames that is a fault
     link_debounce: 2              # consecutive LinkStatus reports above a limit
+    max_evaluation_gap_s: 0.5     # two evaluations farther apart: supervisor_late (nothing was watched that long)
 
 /**/mission:
   ros__parameters:
@@ -94,10 +100,6 @@
   ros__parameters:
     seed: 1                       # sensor noise
     physics_rate_hz: 100.0        # emulator step rate (the physics step costs ~2 ms of Python)
-    joint_state_rate_hz: 20.0     # device stream rates (the emulator's own defaults are 100 Hz); every
-    tension_rate_hz: 50.0         # message is a Python callback in several nodes on 2 cores
-    object_rate_hz: 20.0
-    obstacle_rate_hz: 20.0
     servo_natural_frequency_radps: 4.0  # a softer servo filters command timing jitter of the Python graph;
     card_max_accel_radps2: 1.0          # at 8 rad/s single-sample tension spikes below T_min were measured
     obstacle_clock: motion        # "motion": moving obstacles start when the object first moves 5 mm

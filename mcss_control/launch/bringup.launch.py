@@ -166,6 +166,9 @@ def _graph(context):
     # the launch's environment (context.environment), which every process below inherits
     actions = [SetEnvironmentVariable(name, value) for name, value in
                motion_card_key_env(effective, groups=groups, fake=fake, environ=context.environment).items()]
+    # one BLAS/OpenMP thread per process, as `mcss bringup` (mcss_control.cli.bringup.SINGLE_THREADED_MATH)
+    actions += [SetEnvironmentVariable(name, context.environment.get(name, value))
+                for name, value in (("OPENBLAS_NUM_THREADS", "1"), ("OMP_NUM_THREADS", "1"), ("MKL_NUM_THREADS", "1"))]
     for p in plan(effective, n_robots, groups=groups, fake=fake, namespace=arg("namespace")):
         kw = {"namespace": p["namespace"]} if p["namespace"] is not None else {}
         actions.append(Node(package=p["package"], executable=p["executable"], parameters=p["parameters"] or None,

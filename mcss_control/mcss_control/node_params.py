@@ -12,7 +12,9 @@ from typing import Tuple
 from mcss_control.coordination.online import OnlineParams
 from mcss_control.mission import MissionParams
 from mcss_control.supervision import SupervisorParams
+from mcss_core.freshness import STREAM_RATE_PARAMS
 from mcss_core.params import WORLD_PARAMS, ParamSpec, field_spec
+from mcss_planning.node_params import LOCAL_PLANNER_PARAMS
 
 __all__ = ["COORDINATOR_PARAMS", "SUPERVISOR_PARAMS", "MISSION_PARAMS"]
 
@@ -36,7 +38,6 @@ COORDINATOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
 )
 
 SUPERVISOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
-    field_spec(_S, "stale_after_s", "s; a sensor stream older than this is stale", 1e-3, 60.0),
     field_spec(_S, "startup_grace_s", "s; STARTING: stream freshness judged only after this", 0.0, 600.0),
     field_spec(_S, "tension_debounce", "consecutive out-of-limit readings before a tension fault", 1, 1000),
     field_spec(_S, "check_clearance", "check the Eq. 7 clearances of the measured system"),
@@ -49,8 +50,10 @@ SUPERVISOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     field_spec(_S, "max_link_loss", "fraction of lost motion-card frames that is a fault", 1e-6, 1.0),
     field_spec(_S, "max_link_delay_s", "s; extra delay of motion-card frames that is a fault", 1e-3, 60.0),
     field_spec(_S, "link_debounce", "consecutive LinkStatus reports above a limit", 1, 1000),
+    field_spec(_S, "max_evaluation_gap_s", "s; two evaluations farther apart than this are the supervisor_late "
+               "fault", 1e-3, 60.0),
     ParamSpec("rate_hz", "float", 20.0, "Hz; check rate", 0.1, 1000.0),
-)
+) + STREAM_RATE_PARAMS + tuple(s for s in LOCAL_PLANNER_PARAMS if s.name == "dt_s")  # the windows' rates
 
 MISSION_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     field_spec(_M, "goal_tolerance_m", "m; success radius of the measured object", 1e-3, 1.0),

@@ -22,7 +22,10 @@ Checks and fault names (``active_faults`` of mcss_msgs/SystemStatus):
   enough (a graph test saw 2.17 N as a motion started, the setpoint reaching the supervisor after the
   arms had begun to move). A noisy sensor in motion is still caught when a reading leaves the limits.
 * ``tension_stale:robot_k``, ``joint_states_stale:robot_k``, ``object_state_stale``, ``obstacles_stale``
-  — no message for ``stale_after_s`` (or never). Judged only once the supervisor is armed,
+  — no message for the stream's window (``SupervisorParams.windows``, derived from the stream's rate in
+  :mod:`mcss_core.freshness`), or never; the fault says the age seen and the window. Message times are
+  when they arrived (the node passes the DDS receive time), so an evaluation that comes late judges
+  every stream by its true age: it never skips a check and never calls a live stream stale. Judged only once the supervisor is armed,
   ``startup_grace_s`` after it started: while a graph of 15 Python processes starts on two cores, a
   driver that is already up can be starved for over 0.5 s (a CI run latched joint_states_stale of one
   robot that way, 3 s after the supervisor started, before any goal), and a latched fault from the
@@ -36,7 +39,11 @@ Checks and fault names (``active_faults`` of mcss_msgs/SystemStatus):
   as the link's: that is still data arriving late, but the start-up storm is not a link fault).
 * ``object_lost`` — the object tracker reports the object invalid.
 * ``setpoints_stale`` — a motion is commanded (the last setpoint was not HOLD) but no setpoint came for
-  stale_after_s: the local planner died or hangs. A fault or a stop ends the commanded motion.
+  the setpoints' window: the local planner died or hangs. A fault or a stop ends the commanded motion.
+* ``supervisor_late`` — two evaluations more than ``max_evaluation_gap_s`` apart (default 0.5 s): the
+  supervisor itself was not scheduled, so for that long nothing was watched. Every evaluation more than
+  twice the period after the previous one is counted (``late_evaluations``, the worst gap, in the
+  ``supervisor`` diagnostic with the largest inter-arrival gap seen per stream).
 * ``robot_separation:robot_i-robot_j`` — measured robot ends closer than d_safe (spec §2.5).
 * ``coordination_infeasible`` — the coordinator found no feasible robot-end placement for a setpoint
   (its expected tensions arrive marked invalid): the arms keep their last targets, so the motion must
@@ -64,16 +71,18 @@ from mcss_core import collision as col
 from mcss_core import kinematics as kin
 from mcss_core import validation as val
 from mcss_core.config import RigConfig
+from mcss_core.freshness import StreamWindows
 from mcss_core.geometry import ObstacleSet
 
 __all__ = ["SupervisorParams", "Check", "Assessment", "Supervisor", "STATES"]
 
+CLEARANCE_REFRESH_S = 1.0  # s; a full clearance computation at least this often (see Supervisor._clearance)
 STATES = ("IDLE", "PLANNING", "EXECUTING", "HOLDING", "FAULT", "STARTING")  # mcss_msgs/SystemStatus order
 
 
 @dataclass(frozen=True)
 class SupervisorParams:
-    stale_after_s: float = 0.5
+    windows: StreamWindows = StreamWindows()
     startup_grace_s: float = 10.0
     tension_debounce: int = 2
     check_clearance: bool = True
@@ -85,9 +94,12 @@ class SupervisorParams:
     max_link_loss: float = 0.1
     max_link_delay_s: float = 0.25
     link_debounce: int = 2
+    max_evaluation_gap_s: float = 0.5
 
     def __post_init__(self) -> None:
-        for name, check in (("stale_after_s", val.positive), ("startup_grace_s", val.non_negative),
+        if not isinstance(self.windows, StreamWindows):
+            raise ValueError(f"windows: expected StreamWindows, got {type(self.windows).__name__}")
+        for name, check in (("max_evaluation_gap_s", val.positive), ("startup_grace_s", val.non_negative),
                             ("clearance_tolerance_m", val.non_negative), ("noise_limit_n", val.positive),
                             ("rest_joint_tolerance_rad", val.positive), ("max_link_loss", val.positive),
                             ("max_link_delay_s", val.positive)):
@@ -119,12 +131,27 @@ class Assessment:
 
 @dataclass
 class _Stream:
+    """Arrival times of one stream: the latest and the largest gap between two arrivals."""
+
+    window_s: float
     last_s: Optional[float] = None
+    max_gap_s: float = 0.0
+
+    def arrived(self, t_s: float) -> None:
+        t = float(t_s)
+        if self.last_s is not None:
+            self.max_gap_s = max(self.max_gap_s, t - self.last_s)
+        self.last_s = t if self.last_s is None else max(self.last_s, t)
 
     def stale(self, t: float, started: float, p: SupervisorParams) -> bool:
         if self.last_s is None:
             return t - started > p.startup_grace_s
-        return t - self.last_s > p.stale_after_s
+        return t - self.last_s > self.window_s
+
+    def why(self, t: float, what: str) -> str:
+        if self.last_s is None:
+            return f"no {what} since the start"
+        return f"no {what} for {t - self.last_s:.2f} s (window {self.window_s:.2f} s)"
 
 
 class Supervisor:
@@ -132,7 +159,7 @@ class Supervisor:
     :meth:`evaluate` at its rate."""
 
     def __init__(self, rig: RigConfig, static_obstacles: ObstacleSet, params: Optional[SupervisorParams] = None,
-                 start_s: float = 0.0, watch_obstacles: bool = True):
+                 start_s: float = 0.0, watch_obstacles: bool = True, period_s: float = 0.05):
         if not isinstance(rig, RigConfig):
             raise ValueError(f"rig: expected RigConfig, got {type(rig).__name__}")
         self.rig = rig
@@ -141,8 +168,10 @@ class Supervisor:
         self.geometry = col.SystemGeometry.from_rig(rig)
         self.start_s = float(start_s)
         self.watch_obstacles = bool(watch_obstacles)
+        self.period_s = val.positive(period_s, "period_s")
         n = rig.n_robots
-        self._tension = [_Stream() for _ in range(n)]
+        w = self.params.windows
+        self._tension = [_Stream(w.tensions_s) for _ in range(n)]
         self._tension_value = np.full(n, np.nan)
         self._tension_bad_count = np.zeros(n, dtype=int)
         self._tension_invalid = np.zeros(n, dtype=bool)
@@ -152,12 +181,12 @@ class Supervisor:
         self._joint_history = [deque(maxlen=200) for _ in range(n)]  # (t, q): 10 s at 20 Hz
         self._link = np.full((n, 2), np.nan)  # latest (loss fraction, extra delay s) per card
         self._link_bad = np.zeros((n, 2), dtype=int)  # consecutive reports above the limits
-        self._joints = [_Stream() for _ in range(n)]
+        self._joints = [_Stream(w.joint_states_s) for _ in range(n)]
         self._q = np.full((n, 3), np.nan)
-        self._object = _Stream()
+        self._object = _Stream(w.object_state_s)
         self._object_valid = True
         self._H = np.full(3, np.nan)
-        self._obstacles = _Stream()
+        self._obstacles = _Stream(w.obstacles_s)
         self._dynamic = ObstacleSet.empty()
         self.latched: Dict[str, str] = {}
         self.hold_requested = False
@@ -165,8 +194,11 @@ class Supervisor:
         self.last_message = "started"
         self._last_eval_s: Optional[float] = None
         self._coordination_failed_s: Optional[float] = None
-        self._setpoints = _Stream()
+        self._setpoints = _Stream(w.setpoints_s)
         self.late_evaluations = 0
+        self.worst_evaluation_gap_s = 0.0
+        self._last_clearance = None  # (obstacle signature, t, H, P, moving centres, min clearance)
+        self.clearance_skipped = 0
 
     # -- inputs --
     def update_tensions(self, t_s: float, tensions_n, valid) -> None:
@@ -179,7 +211,7 @@ class Supervisor:
         for k in range(n):
             if not math.isfinite(T[k]) and not ok[k]:
                 continue  # no reading from this sensor in the aggregate: freshness decides
-            self._tension[k].last_s = float(t_s)
+            self._tension[k].arrived(t_s)
             self._tension_value[k] = T[k]
             if math.isfinite(T[k]):
                 self._tension_history[k].append(float(T[k]))
@@ -190,7 +222,7 @@ class Supervisor:
 
     def update_joints(self, k: int, t_s: float, joints_rad) -> None:
         q = val.vector3(np.asarray(joints_rad, dtype=float).reshape(-1), f"joint_states of robot_{k + 1}")
-        self._joints[k].last_s = float(t_s)
+        self._joints[k].arrived(t_s)
         self._q[k] = q
         self._joint_history[k].append((float(t_s), q.copy()))
 
@@ -203,13 +235,13 @@ class Supervisor:
             self._link_bad[k, i] = self._link_bad[k, i] + 1 if math.isfinite(v) and v > lim else 0
 
     def update_object(self, t_s: float, position_m, valid: bool) -> None:
-        self._object.last_s = float(t_s)
+        self._object.arrived(t_s)
         self._object_valid = bool(valid)
         if valid:
             self._H = np.asarray(position_m, dtype=float).reshape(3)
 
     def update_obstacles(self, t_s: float, obstacles: ObstacleSet) -> None:
-        self._obstacles.last_s = float(t_s)
+        self._obstacles.arrived(t_s)
         self._dynamic = obstacles
 
     def update_expected(self, t_s: float, feasible: bool) -> None:
@@ -221,7 +253,7 @@ class Supervisor:
         """A setpoint arrived (at ``t_s``): a motion is commanded unless it was a HOLD."""
         self.motion_active = bool(active)
         if t_s is not None:
-            self._setpoints.last_s = float(t_s)
+            self._setpoints.arrived(t_s)
 
     # -- commands --
     def stop(self, reason: str = "stop requested") -> None:
@@ -263,6 +295,71 @@ class Supervisor:
         """Freshness is judged from ``startup_grace_s`` after the start on (see the module docstring)."""
         return float(t_s) - self.start_s >= self.params.startup_grace_s
 
+    def _clearance(self, t: float, P: np.ndarray, faults: Dict[str, str], checks: List[Check]) -> float:
+        """The Eq. 7 clearance check of the measured system (faults into ``faults``); returns the minimum.
+
+        Cost: about 3 ms of Python per evaluation, most of the supervisor's tick. Every clearance is a
+        distance (minus radii) between a moving element (payload, cable segment, robot end) and an
+        obstacle, so it changes by at most how far the element and the obstacle moved: a cable segment by
+        at most the larger displacement of its end and its attachment (which moves with the payload). So
+        when the last full evaluation's minimum, less the largest displacement of the object and the ends
+        since then, less the largest obstacle displacement, is still above the fault threshold, no
+        clearance can be below it now and the full computation is skipped (reported as a lower bound).
+        A full one runs at least every :data:`CLEARANCE_REFRESH_S` and whenever the obstacle set changes
+        shape (count, kinds or sizes)."""
+        p, n = self.params, self.rig.n_robots
+        obs = ObstacleSet.concatenate([self.static, self._dynamic]) if self._dynamic.n_obstacles else self.static
+        if not obs.n_obstacles:
+            return math.inf
+        tol = -p.clearance_tolerance_m
+        last = self._last_clearance
+        dyn = self._dynamic
+        sig = (dyn.n_obstacles, dyn.kinds.tobytes(), dyn.half_xy_m.tobytes(), dyn.radius_xy_m.tobytes(),
+               dyn.half_z_m.tobytes(), dyn.rounding_m.tobytes()) if dyn.n_obstacles else (0,)
+        if last is not None and last[0] == sig and t - last[1] < CLEARANCE_REFRESH_S:
+            moved = max(float(np.linalg.norm(self._H - last[2])), float(np.max(np.linalg.norm(P - last[3], axis=1))))
+            if dyn.n_obstacles:
+                moved += float(np.max(np.linalg.norm(dyn.centers_m - last[4], axis=1)))
+            bound = last[5] - moved
+            if bound >= tol:
+                checks.append(Check("clearance", "OK", f"minimum Eq. 7 clearance >= {bound:.3f} m (bound)",
+                                    (("min_clearance_m", f"{last[5]:.4f}"), ("lower_bound_m", f"{bound:.4f}"))))
+                self.clearance_skipped += 1
+                return bound
+        A = self._H + self.rig.attachment_offsets_m
+        c = col.system_clearances(self._H[None], P[None], A[None], obs, self.geometry, "exact")
+        min_clear = float(c.min_clearance_m[0])
+        self._last_clearance = (sig, t, self._H.copy(), P.copy(),
+                                dyn.centers_m.copy() if dyn.n_obstacles else None, min_clear)
+        if c.object_clearance_m[0] < tol:
+            faults["collision:object"] = f"payload clearance {c.object_clearance_m[0]:.3f} m"
+        for k in range(n):
+            if c.cable_clearance_m[0, k] < tol:
+                faults[f"collision:cable_{k + 1}"] = f"cable clearance {c.cable_clearance_m[0, k]:.3f} m"
+            if c.end_clearance_m[0, k] < tol:
+                faults[f"collision:end_{k + 1}"] = f"robot-end clearance {c.end_clearance_m[0, k]:.3f} m"
+        checks.append(Check("clearance", "ERROR" if min_clear < tol else "OK",
+                            f"minimum Eq. 7 clearance {min_clear:.3f} m",
+                            (("min_clearance_m", f"{min_clear:.4f}"),)))
+        return min_clear
+
+    def stream_gaps(self) -> Dict[str, float]:
+        """The largest inter-arrival gap seen per stream (s), for the diagnostics and the stress test."""
+        out = {f"tensions/robot_{k + 1}": s.max_gap_s for k, s in enumerate(self._tension)}
+        out.update({f"joint_states/robot_{k + 1}": s.max_gap_s for k, s in enumerate(self._joints)})
+        out.update(object_state=self._object.max_gap_s, obstacles=self._obstacles.max_gap_s,
+                   object_setpoint=self._setpoints.max_gap_s)
+        return out
+
+    def _self_check(self, gap: Optional[float]) -> Check:
+        values = (("late_evaluations", str(self.late_evaluations)),
+                  ("worst_evaluation_gap_s", f"{self.worst_evaluation_gap_s:.3f}")) + \
+            tuple((f"max_gap_s/{k}", f"{v:.3f}") for k, v in self.stream_gaps().items())
+        late = gap is not None and gap > self.params.max_evaluation_gap_s
+        return Check("supervisor", "ERROR" if late else "OK",
+                     f"{self.late_evaluations} late evaluation(s), worst gap {self.worst_evaluation_gap_s:.3f} s",
+                     values)
+
     def _faults_now(self, t: float, freshness: bool = True) -> Tuple[Dict[str, str], List[Check], float]:
         p, n = self.params, self.rig.n_robots
 
@@ -279,7 +376,7 @@ class Supervisor:
         for k in range(n):
             name = f"robot_{k + 1}"
             if stale(self._tension[k]):
-                stale_fault(f"tension_stale:{name}", "no tension reading")
+                stale_fault(f"tension_stale:{name}", self._tension[k].why(t, "tension reading"))
                 checks.append(Check(f"tension/{name}", "STALE", "no fresh tension reading"))
             else:
                 v = self._tension_value[k]
@@ -302,7 +399,7 @@ class Supervisor:
                                     f"{v:.2f} N" + (" outside the limits" if bad else ""),
                                     (("tension_n", f"{v:.3f}"),)))
             if stale(self._joints[k]):
-                stale_fault(f"joint_states_stale:{name}", "no joint state")
+                stale_fault(f"joint_states_stale:{name}", self._joints[k].why(t, "joint state"))
                 checks.append(Check(f"motion_card/{name}", "STALE", "no fresh joint state"))
             else:
                 checks.append(Check(f"motion_card/{name}", "OK", "joint states fresh",
@@ -322,7 +419,7 @@ class Supervisor:
                                 + (f" ({', '.join(bad)})" if bad else ""),
                                 (("loss_fraction", f"{loss:.3f}"), ("delay_s", f"{delay:.4f}"))))
         if stale(self._object):
-            stale_fault("object_state_stale", "no object state")
+            stale_fault("object_state_stale", self._object.why(t, "object state"))
             checks.append(Check("object_tracker", "STALE", "no fresh object state"))
         elif not self._object_valid:
             faults["object_lost"] = "the tracker lost the object"
@@ -331,13 +428,13 @@ class Supervisor:
             checks.append(Check("object_tracker", "OK", "object state fresh"))
         if self.watch_obstacles:
             if stale(self._obstacles):
-                stale_fault("obstacles_stale", "no obstacle list")
+                stale_fault("obstacles_stale", self._obstacles.why(t, "obstacle list"))
                 checks.append(Check("obstacle_tracker", "STALE", "no fresh obstacle list"))
             else:
                 checks.append(Check("obstacle_tracker", "OK", f"{self._dynamic.n_obstacles} moving obstacle(s)"))
         if self.motion_active and self._setpoints.last_s is not None and freshness \
-                and t - self._setpoints.last_s > p.stale_after_s:
-            faults["setpoints_stale"] = "a motion is commanded but no object setpoint arrives"
+                and t - self._setpoints.last_s > self._setpoints.window_s:
+            faults["setpoints_stale"] = "a motion is commanded but " + self._setpoints.why(t, "object setpoint")
             checks.append(Check("local_planner", "STALE", "no object setpoint during a motion"))
         if self._coordination_failed_s is not None:
             faults["coordination_infeasible"] = "no feasible robot-end placement for a setpoint"
@@ -356,35 +453,25 @@ class Supervisor:
             checks.append(Check("robot_separation", "ERROR" if worst < dsafe else "OK",
                                 f"closest robot ends {worst:.3f} m (d_safe {dsafe} m)"))
             if p.check_clearance and np.all(np.isfinite(self._H)):
-                obs = ObstacleSet.concatenate([self.static, self._dynamic]) if self._dynamic.n_obstacles \
-                    else self.static
-                if obs.n_obstacles:
-                    A = self._H + self.rig.attachment_offsets_m
-                    c = col.system_clearances(self._H[None], P[None], A[None], obs, self.geometry, "exact")
-                    min_clear = float(c.min_clearance_m[0])
-                    tol = -p.clearance_tolerance_m
-                    if c.object_clearance_m[0] < tol:
-                        faults["collision:object"] = f"payload clearance {c.object_clearance_m[0]:.3f} m"
-                    for k in range(n):
-                        if c.cable_clearance_m[0, k] < tol:
-                            faults[f"collision:cable_{k + 1}"] = f"cable clearance {c.cable_clearance_m[0, k]:.3f} m"
-                        if c.end_clearance_m[0, k] < tol:
-                            faults[f"collision:end_{k + 1}"] = f"robot-end clearance {c.end_clearance_m[0, k]:.3f} m"
-                    checks.append(Check("clearance", "ERROR" if min_clear < tol else "OK",
-                                        f"minimum Eq. 7 clearance {min_clear:.3f} m",
-                                        (("min_clearance_m", f"{min_clear:.4f}"),)))
+                min_clear = self._clearance(t, P, faults, checks)
         return faults, checks, min_clear
 
     def evaluate(self, t_s: float) -> Assessment:
-        """Run every check at ``t_s``. When this call comes more than stale_after_s/2 after the previous
-        one, the supervisor itself was late (CPU starvation: the messages it has not processed yet are
-        waiting in its queues), so the freshness checks are skipped for this call (``late_evaluations``)."""
+        """Run every check at ``t_s`` (every freshness check too, however late the call: the inputs carry
+        their arrival times). A call more than twice ``period_s`` after the previous one is counted in
+        ``late_evaluations``; more than ``max_evaluation_gap_s`` is the ``supervisor_late`` fault."""
         t = float(t_s)
-        late = self._last_eval_s is not None and t - self._last_eval_s > 0.5 * self.params.stale_after_s
+        gap = None if self._last_eval_s is None else t - self._last_eval_s
         self._last_eval_s = t
-        if late:
-            self.late_evaluations += 1
-        faults, checks, min_clear = self._faults_now(t, freshness=not late)
+        faults, checks, min_clear = self._faults_now(t)
+        if gap is not None:
+            self.worst_evaluation_gap_s = max(self.worst_evaluation_gap_s, gap)
+            if gap > 2.0 * self.period_s:
+                self.late_evaluations += 1
+            if gap > self.params.max_evaluation_gap_s and self.armed(t):
+                faults["supervisor_late"] = (f"evaluation {gap:.2f} s after the previous one "
+                                             f"(limit {self.params.max_evaluation_gap_s:.2f} s)")
+        checks.append(self._self_check(gap))
         new = tuple(sorted(f for f in faults if f not in self.latched))
         for f in new:
             self.latched[f] = faults[f]

@@ -2,10 +2,13 @@
 import dataclasses
 
 import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from mcss_core.config import load_scenario
 from mcss_core.geometry import ObstacleSet, Sphere
 from mcss_control.supervision import Supervisor, SupervisorParams
+from mcss_core.freshness import StreamWindows
 from mcss_drivers.fake import initial_joints_for
 
 SC = load_scenario("scenario1")
@@ -66,7 +69,7 @@ def test_invalid_reading_is_a_fault_even_in_range():
 
 
 def test_stale_and_startup_grace():
-    sup = Supervisor(RIG, STATIC, SupervisorParams(stale_after_s=0.3, startup_grace_s=5.0), start_s=0.0)
+    sup = Supervisor(RIG, STATIC, SupervisorParams(windows=StreamWindows.uniform(0.3), startup_grace_s=5.0), start_s=0.0)
     for t in np.arange(0.0, 5.0, 0.1):
         a = sup.evaluate(t)
         assert a.active_faults == () and a.state == "STARTING"  # nothing heard yet, still in the grace period
@@ -75,7 +78,7 @@ def test_stale_and_startup_grace():
     assert a.state == "FAULT"
     # a stream heard once and then silent for longer than stale_after_s *during* the grace (a starved
     # driver while the graph starts) is shown STALE but is no fault; after the grace it is one
-    sup = Supervisor(RIG, STATIC, SupervisorParams(stale_after_s=0.3, startup_grace_s=5.0), start_s=0.0)
+    sup = Supervisor(RIG, STATIC, SupervisorParams(windows=StreamWindows.uniform(0.3), startup_grace_s=5.0), start_s=0.0)
     fed(sup, 1.0)
     for t in np.round(np.arange(1.05, 5.0, 0.05), 2):  # robot 1's motion card silent from t = 1 s on
         sup.update_tensions(t, 37.0 + 0.2 * np.sin(7.0 * t + np.arange(3)), (True, True, True))  # live noise
@@ -124,13 +127,26 @@ def test_separation_and_collision_faults():
     assert "collision:object" in sup.evaluate(1.0).active_faults
 
 
-def test_a_late_supervisor_does_not_call_its_streams_stale():
-    sup = Supervisor(RIG, STATIC, SupervisorParams(stale_after_s=0.3), start_s=ARMED)
+def test_a_late_evaluation_judges_every_stream_by_its_arrival_times_and_is_counted():
+    # issue 15: the supervisor never skips a freshness check because it woke up late. Its inputs carry
+    # the time they arrived (DDS receive time), so a late evaluation sees live streams as live...
+    sup = Supervisor(RIG, STATIC, SupervisorParams(windows=StreamWindows.uniform(0.3)), start_s=ARMED)
     fed(sup, 1.0)
     assert sup.evaluate(1.05).active_faults == ()
-    a = sup.evaluate(2.0)  # the supervisor itself did not run for 0.95 s: its queues hold the messages
-    assert a.active_faults == () and sup.late_evaluations == 1
-    assert "tension_stale:robot_1" in sup.evaluate(2.05).active_faults  # on time again, still nothing new
+    fed(sup, 1.9)  # arrived at 1.9 while the supervisor was not scheduled
+    a = sup.evaluate(1.99)  # 0.94 s after the previous evaluation
+    assert [f for f in a.active_faults if "stale" in f] == [] and sup.late_evaluations == 1
+    assert a.active_faults == ("supervisor_late",) and "0.94 s after the previous" in sup.latched["supervisor_late"]
+    check = next(c for c in a.checks if c.name == "supervisor")
+    assert dict(check.values)["late_evaluations"] == "1" and dict(check.values)["max_gap_s/object_state"] == "0.900"
+    # ... and a dead one as dead, by its true age, saying the age and the window
+    sup = Supervisor(RIG, STATIC, SupervisorParams(windows=StreamWindows.uniform(0.3),
+                                                   max_evaluation_gap_s=5.0), start_s=ARMED)
+    fed(sup, 1.0)
+    assert sup.evaluate(1.05).active_faults == ()
+    a = sup.evaluate(2.0)
+    assert "tension_stale:robot_1" in a.active_faults and sup.late_evaluations == 1
+    assert sup.latched["tension_stale:robot_1"] == "no tension reading for 1.00 s (window 0.30 s)"
 
 
 def test_an_unsolved_setpoint_is_a_fault_until_reset():
@@ -165,7 +181,7 @@ def test_stuck_and_noisy_sensors():
 
 
 def test_setpoints_stopping_mid_motion_is_a_fault_and_the_hold_ends_the_motion():
-    sup = Supervisor(RIG, STATIC, SupervisorParams(stale_after_s=0.3), start_s=ARMED)
+    sup = Supervisor(RIG, STATIC, SupervisorParams(windows=StreamWindows.uniform(0.3)), start_s=ARMED)
     fed(sup, 1.0)
     sup.set_motion(True, 1.0)
     assert sup.evaluate(1.1).state == "EXECUTING"
@@ -221,3 +237,33 @@ def test_a_lossy_or_late_motion_link_is_a_fault_after_the_debounce_and_resets_wh
         sup.update_link(k, 1.75, 0.0, 0.0)
     fed(sup, 1.75)
     assert sup.reset(1.75)[0] and sup.evaluate(1.75).state == "IDLE"
+
+
+@settings(max_examples=40, deadline=None)
+@given(steps=st.lists(st.tuples(st.floats(-0.08, 0.08), st.floats(-0.08, 0.08), st.floats(-0.08, 0.08),
+                                st.floats(-0.05, 0.05), st.floats(-0.1, 0.1)), min_size=1, max_size=6))
+def test_a_skipped_clearance_check_is_a_true_lower_bound_and_never_hides_a_fault(steps):
+    """Issue 15: the supervisor skips the full Eq. 7 computation while a displacement bound proves no
+    clearance can be below the threshold. Against a supervisor that computes in full every time: the
+    reported value never exceeds the true minimum, and the collision faults are the same."""
+    from mcss_core.geometry import Sphere
+
+    skip = Supervisor(RIG, STATIC, start_s=ARMED)
+    full = Supervisor(RIG, STATIC, start_s=ARMED)
+    H = np.array(SC.start_m, dtype=float)
+    q = np.array(Q0, dtype=float)
+    ball = np.array(SC.start_m, dtype=float) + [0.6, 0.0, 0.0]
+    t = 0.0
+    for dx, dy, dz, dq, db in steps:
+        t += 0.05
+        H = H + [dx, dy, dz]
+        q = q + dq
+        ball = ball + [db, -db, 0.0]
+        for sup in (skip, full):
+            fed(sup, t, q=q, H=H)
+            sup.update_obstacles(t, ObstacleSet.from_shapes([Sphere(tuple(ball), 0.2)]))
+        full._last_clearance = None  # always the full computation
+        a, b = skip.evaluate(t), full.evaluate(t)
+        assert a.min_clearance_m <= b.min_clearance_m + 1e-9
+        assert [f for f in a.active_faults if f.startswith("collision")] == \
+            [f for f in b.active_faults if f.startswith("collision")]

@@ -292,7 +292,8 @@ def test_static_obstacle_entries():
 # parameters
 def test_param_specs_defaults_are_valid_and_help_lists_every_parameter():
     for node, specs in dc.NODE_PARAMS.items():
-        assert [s.name for s in specs][:5] == ["scenario", "rig", "udp_base_port", "device_host", "stale_after_s"]
+        assert [s.name for s in specs][:8] == ["scenario", "rig", "udp_base_port", "device_host", "joint_state_rate_hz",
+                                               "tension_rate_hz", "object_rate_hz", "obstacle_rate_hz"]
         text = dc.format_help(node)
         assert text.startswith(f"usage: {node}")
         for s in specs:
@@ -304,8 +305,8 @@ def test_param_specs_defaults_are_valid_and_help_lists_every_parameter():
     ("udp_base_port", 80, "udp_base_port: must be in [1024"),
     ("udp_base_port", "x", "udp_base_port: expected an integer"),
     ("udp_base_port", 1.5, "udp_base_port: expected an integer"),
-    ("stale_after_s", 0.0, "stale_after_s: must be in"),
-    ("stale_after_s", True, "stale_after_s: expected a number"),
+    ("tension_rate_hz", 0.0, "tension_rate_hz: must be in"),
+    ("tension_rate_hz", True, "tension_rate_hz: expected a number"),
     ("max_joint_speed_radps", math.inf, "max_joint_speed_radps: must be finite"),
     ("scenario", 3, "scenario: expected a string"),
     ("device_host", "10.0.0.5", "device_host: '10.0.0.5' is not a loopback address"),

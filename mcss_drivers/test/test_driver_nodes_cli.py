@@ -81,24 +81,24 @@ def test_parameter_precedence(tmp_path, udp_base):
     from mcss_drivers.nodes.motion_card_driver import MotionCardDriverNode
 
     f = tmp_path / "p.yaml"
-    f.write_text("/**:\n  ros__parameters:\n    stale_after_s: 0.4\n    heartbeat_period_s: 2.0\n"
+    f.write_text("/**:\n  ros__parameters:\n    tension_rate_hz: 40.0\n    heartbeat_period_s: 2.0\n"
                  "motion_card_driver:\n  ros__parameters:\n    max_joint_speed_radps: 0.25\n"
-                 "    heartbeat_period_s: 1.5\n    stale_after_s: 0.6\n")
+                 "    heartbeat_period_s: 1.5\n    tension_rate_hz: 60.0\n")
     g = tmp_path / "q.yaml"
     g.write_text("/**/motion_card_driver:\n  ros__parameters:\n    robot_index: 3\n    device_host: localhost\n")
     argv = ["motion_card_driver", "--ros-args", "-r", "__ns:=/mcss/robot_2", "--params-file", str(f),
             "--params-file", str(g), "-p", "robot_index:=2", "-p", f"udp_base_port:={udp_base}",
-            "-p", "stale_after_s:=0.9"]
+            "-p", "tension_rate_hz:=90.0"]
     bare, cli, files = params_file_defaults(argv, "motion_card_driver")
-    assert bare == {"max_joint_speed_radps": 0.25, "heartbeat_period_s": 1.5, "stale_after_s": 0.6}
-    assert cli == {"robot_index": 2, "udp_base_port": udp_base, "stale_after_s": 0.9} and files == [str(f), str(g)]
+    assert bare == {"max_joint_speed_radps": 0.25, "heartbeat_period_s": 1.5, "tension_rate_hz": 60.0}
+    assert cli == {"robot_index": 2, "udp_base_port": udp_base, "tension_rate_hz": 90.0} and files == [str(f), str(g)]
     rclpy.init(args=argv)
     node = None
     try:
         node = MotionCardDriverNode(overrides_from(NODE_PARAMS["motion_card_driver"], bare, cli))
         assert node.params["max_joint_speed_radps"] == 0.25  # bare section
         assert node.params["heartbeat_period_s"] == 1.5  # bare section beats /**
-        assert node.params["stale_after_s"] == 0.9  # -p beats both
+        assert node.params["tension_rate_hz"] == 90.0  # -p beats both
         assert node.params["robot_index"] == 2  # -p beats the /**/motion_card_driver section
         assert node.params["device_host"] == "localhost"  # that section applied by rcl
         assert node.core.device_id == 1 and node.core.max_joint_speed_radps == 0.25

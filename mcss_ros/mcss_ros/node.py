@@ -22,7 +22,8 @@ publishes from there (rclpy publishers are thread-safe); periodic work at tens o
 :class:`Ticker` thread.
 
 Stopping. SIGINT/SIGTERM are handled by :class:`mcss_core.process.StopRequest`, not by rclpy's
-handler: the executor spins in 0.1 s slices until a stop is asked, then the node's ``close()`` stops its
+handler: the executor spins in slices of SPIN_SLICE_S (1 s: each empty slice is a wake-up, 10 a second
+cost 0.1-0.2 % of a core per process here) until a stop is asked, then the node's ``close()`` stops its
 threads, then the executor, the node and the context go (a publish from a thread raced rclpy's own
 shutdown and crashed a driver with SIGSEGV).
 """
@@ -40,7 +41,11 @@ from mcss_core.graph import ParamsError, load_params
 from mcss_core.params import ParameterError, ParamSpec, load_graph_scenario, specs_by_name
 
 __all__ = ["StartupError", "declare_specs", "load_world", "run_node", "guarded", "wants_help",
-           "params_file_defaults", "overrides_from", "help_text", "UdpReceiver", "Ticker"]
+           "params_file_defaults", "overrides_from", "help_text", "UdpReceiver", "Ticker", "BACKGROUND_NICE",
+           "lower_priority", "BackgroundWorker"]
+
+
+SPIN_SLICE_S = 1.0  # s; the longest a stop request waits for the executor (see "Stopping" above)
 
 
 class StartupError(ParameterError):
@@ -208,7 +213,7 @@ def run_node(node_name: str, factory: Callable[..., Any], specs: Sequence[ParamS
         executor.add_node(node)
         try:
             while not stop.requested:
-                executor.spin_once(timeout_sec=0.1)
+                executor.spin_once(timeout_sec=SPIN_SLICE_S)
         except (KeyboardInterrupt, ExternalShutdownException):
             pass
         return 0
@@ -245,12 +250,19 @@ class UdpReceiver:
     """A daemon thread that waits for datagrams on ``endpoint`` and calls ``handler(datagrams,
     monotonic_now_s)`` with each batch (at most ``batch`` at once). ``stop()`` wakes it at once (a
     socket pair) and joins it. An exception in the handler is passed to ``on_error`` and the thread
-    goes on (a node never dies on bad input)."""
+    goes on (a node never dies on bad input).
+
+    ``housekeeping(monotonic_now_s) -> next_s``, if given, is the node's periodic work (heartbeats, link
+    reports, a fallback publication when the device is silent): it is called after every batch and
+    whenever the wait reaches the time it returned last, so while the device streams it runs in the
+    wake-ups the datagrams cause anyway (one wake-up costs about 100 us here, a thread hand-off 230 us)
+    and only a silent device makes the thread wake for it alone."""
 
     def __init__(self, endpoint, handler: Callable, *, name: str, on_error: Callable[[BaseException], None],
-                 batch: int = 64):
+                 batch: int = 64, housekeeping: Optional[Callable[[float], float]] = None):
         self._ep = endpoint
         self._handler = handler
+        self._housekeeping = housekeeping
         self._on_error = on_error
         self._batch = batch
         self._wake_r, self._wake_w = socket.socketpair()
@@ -262,22 +274,29 @@ class UdpReceiver:
         return self
 
     def _run(self) -> None:
+        next_s = time.monotonic() if self._housekeeping is not None else None
         while not self._stop.is_set():
+            timeout = 1.0 if next_s is None else min(1.0, max(0.0, next_s - time.monotonic()))
             try:
-                ready, _, _ = select.select([self._ep, self._wake_r], [], [], 1.0)
+                ready, _, _ = select.select([self._ep, self._wake_r], [], [], timeout)
             except (OSError, ValueError):  # the endpoint was closed under us
                 return
             if self._stop.is_set():
                 return
-            if self._ep in ready:
-                try:
+            try:
+                if self._ep in ready:
                     got = self._ep.recv_many(self._batch)
                     if got:
                         self._handler(got, time.monotonic())
-                except Exception as exc:  # noqa: BLE001 - logged, never fatal
-                    if self._stop.is_set():
-                        return
-                    self._on_error(exc)
+                if next_s is not None:
+                    now = time.monotonic()
+                    next_s = float(self._housekeeping(now))
+            except Exception as exc:  # noqa: BLE001 - logged, never fatal
+                if self._stop.is_set():
+                    return
+                self._on_error(exc)
+                if next_s is not None:
+                    next_s = time.monotonic() + 0.1
 
     def stop(self) -> None:
         self._stop.set()
@@ -293,23 +312,46 @@ class UdpReceiver:
 
 class Ticker:
     """A daemon thread calling ``tick()`` every ``period_s`` (monotonic schedule, missed ticks skipped);
-    cheaper than an rclpy timer at tens of Hz. Exceptions go to ``on_error``."""
+    cheaper than an rclpy timer at tens of Hz. Exceptions go to ``on_error``. :meth:`pause` (from the
+    tick or any thread) stops the ticks until :meth:`resume`: a paused ticker costs no wake-up."""
 
     def __init__(self, period_s: float, tick: Callable[[], None], *, name: str,
-                 on_error: Callable[[BaseException], None]):
+                 on_error: Callable[[BaseException], None], paused: bool = False):
         self._period = float(period_s)
         self._tick = tick
         self._on_error = on_error
         self._stop = threading.Event()
+        self._running = threading.Event()
+        if not paused:
+            self._running.set()
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     def start(self) -> "Ticker":
         self._thread.start()
         return self
 
+    def pause(self) -> None:
+        self._running.clear()
+
+    def resume(self) -> None:
+        self._running.set()
+
+    @property
+    def paused(self) -> bool:
+        return not self._running.is_set()
+
     def _run(self) -> None:
         nxt = time.monotonic() + self._period
-        while not self._stop.wait(max(0.0, nxt - time.monotonic())):
+        while True:
+            if not self._running.is_set():
+                self._running.wait()
+                if self._stop.is_set():
+                    return
+                nxt = time.monotonic()  # the first tick after a resume comes at once
+            if self._stop.wait(max(0.0, nxt - time.monotonic())):
+                return
+            if not self._running.is_set():
+                continue
             try:
                 self._tick()
             except Exception as exc:  # noqa: BLE001
@@ -323,5 +365,64 @@ class Ticker:
 
     def stop(self) -> None:
         self._stop.set()
+        self._running.set()  # a paused ticker wakes to see the stop
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
+
+
+# --------------------------------------------------------------------------------------------------
+# priorities
+#: nice increment of heavy solves (global planning, the coordinator's configuration service): below the
+#: drivers, the supervisor, the local planner and the fake rig, which stay at the default 0
+BACKGROUND_NICE = 10
+
+
+def lower_priority(increment: int = BACKGROUND_NICE, thread: bool = False) -> int:
+    """Raise the nice value of this process (every thread created after) or, with ``thread``, of the calling
+    thread only (Linux: a thread is a task with its own nice value). Needs no privilege; it cannot be
+    undone without one. Returns the new nice value."""
+    import os
+
+    tid = threading.get_native_id() if thread else 0
+    now = os.getpriority(os.PRIO_PROCESS, tid)
+    os.setpriority(os.PRIO_PROCESS, tid, min(19, now + int(increment)))
+    return os.getpriority(os.PRIO_PROCESS, tid)
+
+
+class BackgroundWorker:
+    """One daemon thread at :data:`BACKGROUND_NICE` that runs submitted calls in order; :meth:`submit`
+    returns an rclpy Future (await it in an async callback, so the executor serves everything else while
+    the heavy call runs at the lower priority). A guard condition of ``node`` wakes the executor when a
+    call is done, so the awaiting task resumes at once."""
+
+    def __init__(self, node, name: str):
+        import queue
+
+        self._wake = node.create_guard_condition(lambda: None)
+        self._q: "queue.Queue" = queue.Queue()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        lower_priority(thread=True)
+        while True:
+            item = self._q.get()
+            if item is None:
+                return
+            fn, fut = item
+            try:
+                fut.set_result(fn())
+            except BaseException as exc:  # noqa: BLE001 - handed to the awaiting callback
+                fut.set_exception(exc)
+            self._wake.trigger()
+
+    def submit(self, fn: Callable[[], Any]):
+        from rclpy.task import Future
+
+        fut = Future()
+        self._q.put((fn, fut))
+        return fut
+
+    def stop(self) -> None:
+        self._q.put(None)
+        self._thread.join(timeout=2.0)

@@ -79,6 +79,19 @@ def graph_processes(params_file: Path, n_robots: int, *, fake: bool = True, name
     return procs
 
 
+#: one BLAS/OpenMP thread per process: a node's numpy must not spread over both cores and take them from
+#: the drivers and the supervisor (issue 15); the graph's parallelism is its processes
+SINGLE_THREADED_MATH = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
+
+def process_env() -> Dict[str, str]:
+    """The environment of every graph process: this one's, with :data:`SINGLE_THREADED_MATH` unless set."""
+    env = dict(os.environ)
+    for k, v in SINGLE_THREADED_MATH.items():
+        env.setdefault(k, v)
+    return env
+
+
 @dataclass
 class _Running:
     spec: ProcessSpec
@@ -111,7 +124,7 @@ class Graph:
         for spec in self.specs:
             log_path = self.log_dir / (spec.name.replace("/", "_") + ".log")
             fh = open(log_path, "w")
-            proc = subprocess.Popen(list(spec.argv), stdout=fh, stderr=subprocess.STDOUT, env=dict(os.environ),
+            proc = subprocess.Popen(list(spec.argv), stdout=fh, stderr=subprocess.STDOUT, env=process_env(),
                                     start_new_session=True)
             fh.close()
             self.running.append(_Running(spec, proc, log_path))

@@ -43,6 +43,10 @@ class CommandInterpolator:
     def stop(self) -> None:
         self._from = self._to = None
 
+    def finished(self, t_s: float) -> bool:
+        """Idle, or the segment's end reached at ``t_s`` (its target no longer changes)."""
+        return self._to is None or float(t_s) >= self._t0 + self._duration
+
     def target(self, t_s: float) -> Optional[np.ndarray]:
         """The target at ``t_s`` (None when idle); the last one of a segment is exactly q_to."""
         if self._to is None:

@@ -12,7 +12,8 @@ tensions invalid with the reason logged. A motion (first non-HOLD setpoint after
 the measured joints. Watchdog: no setpoint for setpoint_timeout_s while moving → every arm is
 commanded to its measured joints (hold).
 
-Service `solve_configuration` (mcss_msgs/SolveConfiguration): the quasi-static configuration at a
+Service `solve_configuration` (mcss_msgs/SolveConfiguration), solved in a worker thread at nice
++10 (:class:`mcss_ros.node.BackgroundWorker`) while the executor keeps serving setpoints: the quasi-static configuration at a
 point (:func:`mcss_control.coordination.solve_configuration` against the static obstacles): feasible
 or not, the error code and reason, ends, joints, tensions.
 
@@ -20,6 +21,8 @@ Parameters (section coordinator): scenario, rig, continuity_weight, setpoint_tim
 min_speed_radps, placement_load, max_joint_step_rad, joint_limit_margin_rad, nominal_pull, command_rate_hz.
 """
 from __future__ import annotations
+
+import threading
 
 import numpy as np
 from rclpy.node import Node
@@ -37,7 +40,8 @@ from mcss_core.world import World
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import COORDINATOR_PARAMS
 from mcss_core.params import dataclass_values
-from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
+from mcss_ros.inbox import Inbox
+from mcss_ros.node import BackgroundWorker, StartupError, Ticker, declare_specs, guarded, help_text, load_world, run_node
 
 
 class Coordinator(Node):
@@ -65,24 +69,40 @@ class Coordinator(Node):
         for k in range(1, self.n + 1):
             ns = robot_ns(k)
             self.cmd_pubs.append(self.create_publisher(JointState, f"{ns}/joint_command", cv.qos(f"{ns}/joint_command")))
-            self.create_subscription(JointState, f"{ns}/joint_states", lambda m, i=k - 1: self._on_joints(i, m),
-                                     cv.qos(f"{ns}/joint_states"))
+        # the measured joints are read when needed (a motion starts, a hold): Inboxes, newest only
+        self.joint_boxes = [Inbox(self, JointState, f"{robot_ns(k)}/joint_states",
+                                  cv.qos(f"{robot_ns(k)}/joint_states"), depth=1) for k in range(1, self.n + 1)]
         self.exp_pub = self.create_publisher(CableTensions, "expected_tensions", cv.qos("expected_tensions"))
         self.create_subscription(ObjectSetpoint, "object_setpoint", self._on_setpoint, cv.qos("object_setpoint"))
+        self.worker = BackgroundWorker(self, "coordinator-solve")  # the heavy configuration solves, at low priority
         self.create_service(SolveConfiguration, "solve_configuration", self._on_solve)
-        self.create_timer(0.1, self._watchdog)
-        self.create_timer(1.0 / rate, self._command)
+        self.lock = threading.Lock()
+        # joint targets at command_rate_hz and the setpoint watchdog, only while a segment plays or a
+        # motion is on (at rest the cards hold their last target: nothing to send)
+        self.ticker = Ticker(1.0 / rate, self._command_tick, name="coordinator-command", on_error=self._tick_error,
+                             paused=True).start()
         self.get_logger().info(f"ready: {self.n} robots, service solve_configuration")
+
+    def close(self) -> None:
+        self.ticker.stop()
+        self.worker.stop()
+
+    def _tick_error(self, exc: BaseException) -> None:
+        self.get_logger().error(f"command: {type(exc).__name__}: {exc}", throttle_duration_sec=1.0)
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    @guarded
-    def _on_joints(self, i: int, msg: JointState) -> None:
-        try:
-            self.q_meas[i] = cv.joint_positions(msg)
-        except ValueError as exc:
-            self.get_logger().error(f"robot_{i + 1}/joint_states rejected: {exc}")
+    def _read_joints(self) -> None:
+        """The newest joint states of every robot into q_meas."""
+        for i, box in enumerate(self.joint_boxes):
+            got = box.latest()
+            if got is None:
+                continue
+            try:
+                self.q_meas[i] = cv.joint_positions(got[0])
+            except ValueError as exc:
+                self.get_logger().error(f"robot_{i + 1}/joint_states rejected: {exc}", throttle_duration_sec=1.0)
 
     def _send(self, joints, speeds) -> None:
         stamp = self.get_clock().now().to_msg()
@@ -91,6 +111,7 @@ class Coordinator(Node):
 
     def _hold(self, why: str) -> None:
         self.interp.stop()
+        self._read_joints()
         if np.all(np.isfinite(self.q_meas)):
             self._send(self.q_meas, np.zeros((self.n, 3)))
             self.core.seed_from_joints(self.q_meas)
@@ -98,10 +119,17 @@ class Coordinator(Node):
 
     @guarded
     def _on_setpoint(self, sp: ObjectSetpoint) -> None:
+        with self.lock:
+            self._setpoint(sp)
+        if self.interp.active or self.moving:
+            self.ticker.resume()
+
+    def _setpoint(self, sp: ObjectSetpoint) -> None:
         hold = sp.mode == ObjectSetpoint.MODE_HOLD
         if hold and not self.moving:
             return  # repeated HOLD at rest: nothing to do
         if not self.moving:
+            self._read_joints()
             if not np.all(np.isfinite(self.q_meas)):
                 self.get_logger().error("setpoint ignored: no joint states from every robot yet")
                 return
@@ -126,21 +154,26 @@ class Coordinator(Node):
         if hold and float(np.linalg.norm(cv.xyz(sp.velocity))) == 0.0:
             self.moving = False  # the reference is at rest: the motion ended (the last segment still plays)
 
-    @guarded
     def _command(self) -> None:
         q = self.interp.target(self._now_s())
         if q is not None:
             self._send(q, self.speeds)
 
-    @guarded
-    def _watchdog(self) -> None:
-        if self.moving and self.last_setpoint_s is not None and self._now_s() - self.last_setpoint_s > self.timeout:
-            self.moving = False
-            self._hold(f"no object_setpoint for {self.timeout} s while moving")
+    def _command_tick(self) -> None:  # ticker thread
+        with self.lock:
+            now = self._now_s()
+            if self.moving and self.last_setpoint_s is not None and now - self.last_setpoint_s > self.timeout:
+                self.moving = False
+                self._hold(f"no object_setpoint for {self.timeout} s while moving")
+            self._command()
+            if not self.moving and self.interp.finished(now):  # the last target is sent: rest
+                self.interp.stop()
+                self.ticker.pause()
 
-    def _on_solve(self, req: SolveConfiguration.Request, res: SolveConfiguration.Response):
-        r = solve_configuration(self.rig, cv.xyz(req.object_position), cv.xyz(req.object_acceleration),
-                                obstacles=self.static if self.static.n_obstacles else None)
+    async def _on_solve(self, req: SolveConfiguration.Request, res: SolveConfiguration.Response):
+        position, acceleration = cv.xyz(req.object_position), cv.xyz(req.object_acceleration)
+        r = await self.worker.submit(lambda: solve_configuration(
+            self.rig, position, acceleration, obstacles=self.static if self.static.n_obstacles else None))
         res.feasible = bool(r.feasible)
         res.error_code = int(r.error_code)
         res.reason = str(r.reason)

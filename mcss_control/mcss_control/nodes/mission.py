@@ -20,6 +20,7 @@ feedback_rate_hz, supervisor_wait_s, planner_seed (default 1: the same goal give
 """
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
@@ -43,6 +44,7 @@ from mcss_core.geometry import Cylinder, Sphere
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import MISSION_PARAMS
 from mcss_core.params import dataclass_values
+from mcss_ros.inbox import Inbox
 from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 from mcss_planning.planners import GLOBAL_ALGORITHMS
 
@@ -71,16 +73,19 @@ class Mission(Node):
         self.path_pts = None
         group = ReentrantCallbackGroup()
         self.create_subscription(SystemStatus, "system_status", self._on_status, cv.qos("system_status"), callback_group=group)
-        self.create_subscription(ObjectState, "object_state", self._on_object, cv.qos("object_state"), callback_group=group)
-        self.create_subscription(CableTensions, "tensions", self._on_tensions, cv.qos("tensions"), callback_group=group)
-        self.create_subscription(ObstacleArray, "obstacles", self._on_obstacles, cv.qos("obstacles"), callback_group=group)
+        # the sensor streams are Inboxes (mcss_ros.inbox), taken at the 20 Hz sample of a running goal and
+        # when a goal starts: at rest they wake nobody (issue 15); tensions keep 1 s so the run's min/max
+        # see every reading
+        self.inputs = [(Inbox(self, ObjectState, "object_state", cv.qos("object_state"), depth=1), self._on_object),
+                       (Inbox(self, CableTensions, "tensions", cv.qos("tensions"), depth=64), self._on_tensions),
+                       (Inbox(self, ObstacleArray, "obstacles", cv.qos("obstacles"), depth=1), self._on_obstacles)]
         self.create_subscription(Path, "global_path", self._on_path, cv.qos("global_path"), callback_group=group)
         self.create_subscription(LocalPlannerDecision, "local_planner/decision", self._on_decision,
                                  cv.qos("local_planner/decision"), callback_group=group)
         for k in range(1, self.n + 1):
             ns = robot_ns(k)
-            self.create_subscription(JointState, f"{ns}/joint_states", lambda m, i=k - 1: self._on_joints(i, m),
-                                     cv.qos(f"{ns}/joint_states"), callback_group=group)
+            self.inputs.append((Inbox(self, JointState, f"{ns}/joint_states", cv.qos(f"{ns}/joint_states"), depth=1),
+                                functools.partial(self._on_joints, k - 1)))
         self.marker_pub = self.create_publisher(MarkerArray, "markers", cv.qos("markers"))
         self.plan_client = ActionClient(self, PlanPath, "plan_path", callback_group=group)
         self.stop_client = self.create_client(Trigger, "stop", callback_group=group)
@@ -88,7 +93,9 @@ class Mission(Node):
         self.server = ActionServer(self, MoveObject, "move_object", execute_callback=self._execute,
                                    goal_callback=lambda _g: GoalResponse.ACCEPT,
                                    cancel_callback=lambda _g: CancelResponse.ACCEPT, callback_group=group)
-        self.create_timer(0.05, self._sample, callback_group=group)
+        self.sample_timer = self.create_timer(0.05, self._sample, callback_group=group)
+        self.sample_timer.cancel()  # runs while a goal does
+        self._marker_calls = 0
         self.create_timer(0.5, self._markers, callback_group=group)
         self.get_logger().info("ready: action move_object")
 
@@ -133,8 +140,14 @@ class Mission(Node):
         if event is not None:
             self.monitor.on_decision(event, m.reason)
 
+    def _take_inputs(self) -> None:
+        for box, handler in self.inputs:
+            for m, _t in box.take():
+                handler(m)
+
     @guarded
     def _sample(self) -> None:
+        self._take_inputs()
         self.monitor.sample()
 
     # -- helpers --
@@ -198,6 +211,8 @@ class Mission(Node):
         refused = self.monitor.begin(cv.xyz(g.goal), g.planner_id, g.speed_limit_mps)
         if refused is not None and refused.code == ErrorCode.BUSY:
             return self._result(goal_handle, refused)  # the running goal keeps the mission
+        self._take_inputs()
+        self.sample_timer.reset()
         try:
             if refused is not None:
                 return self._result(goal_handle, refused)
@@ -206,6 +221,7 @@ class Mission(Node):
             self.get_logger().error(f"move_object internal error: {type(exc).__name__}: {exc}")
             return self._result(goal_handle, Outcome(ErrorCode.UNKNOWN, f"internal error: {type(exc).__name__}: {exc}"))
         finally:
+            self.sample_timer.cancel()
             self.monitor.end()
 
     async def _run(self, goal_handle):
@@ -283,6 +299,11 @@ class Mission(Node):
     # -- RViz --
     @guarded
     def _markers(self) -> None:
+        self._marker_calls += 1
+        if not self.monitor.busy and self._marker_calls % 10:
+            return  # at rest every 5 s (RViz keeps markers), 2 Hz during a goal
+        if not self.monitor.busy:
+            self._take_inputs()
         arr = MarkerArray()
         stamp = self.get_clock().now().to_msg()
 

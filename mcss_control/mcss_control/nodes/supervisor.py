@@ -1,18 +1,24 @@
 """supervisor: watches tensions, sensor freshness, robot separation and clearance; faults and hold.
 
 Subscribes `tensions` (mcss_msgs/CableTensions), `robot_<k>/joint_states`, `robot_<k>/motion_link` (mcss_msgs/LinkStatus), `object_state`, `obstacles`,
-`object_setpoint` (motion or not), `expected_tensions` (invalid = the coordinator could not solve). At rate_hz it runs :class:`mcss_control.supervision.Supervisor`
+`object_setpoint` (motion or not), `expected_tensions` (invalid = the coordinator could not solve), all
+as :class:`mcss_ros.inbox.Inbox` es: at rate_hz a tick thread takes every queued message (in arrival
+order, with its DDS receive time) and runs :class:`mcss_control.supervision.Supervisor`
 (checks and fault names in that module) and publishes `system_status` (mcss_msgs/SystemStatus,
 transient local: state, active faults by name, message) and `/diagnostics`
 (diagnostic_msgs/DiagnosticArray, one status per check). A fault or a `stop` puts the system in
 FAULT / HOLDING: the local planner brakes and drops its motion, the mission aborts. Services `stop` and
 `reset` (std_srvs/Trigger); reset succeeds only when every check passes.
 
-Parameters (section supervisor): scenario, rig, stale_after_s, rate_hz, startup_grace_s,
+Stream windows: :class:`mcss_core.freshness.StreamWindows` from the device stream rates (``/**``) and
+the local planner's dt_s. Parameters (section supervisor): scenario, rig, rate_hz, startup_grace_s, max_evaluation_gap_s,
 tension_debounce, check_clearance, clearance_tolerance_m, stuck_window, noise_window, noise_limit_n,
 rest_joint_tolerance_rad, max_link_loss, max_link_delay_s, link_debounce.
 """
 from __future__ import annotations
+
+import functools
+import threading
 
 import numpy as np
 from rclpy.node import Node
@@ -28,7 +34,9 @@ from mcss_core.world import World
 from mcss_core.graph import robot_ns
 from mcss_control.node_params import SUPERVISOR_PARAMS
 from mcss_core.params import dataclass_values
-from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
+from mcss_core.freshness import StreamWindows
+from mcss_ros.inbox import Inbox
+from mcss_ros.node import StartupError, Ticker, declare_specs, help_text, load_world, run_node
 
 _LEVEL = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN, "ERROR": DiagnosticStatus.ERROR,
           "STALE": DiagnosticStatus.STALE}
@@ -41,87 +49,99 @@ class SupervisorNode(Node):
         self.scenario = load_world(v)
         self.rig = self.scenario.rig
         try:
-            params = SupervisorParams(**dataclass_values(SupervisorParams, v))
+            windows = StreamWindows.from_rates(v, v["dt_s"])
+            params = SupervisorParams(windows=windows, **dataclass_values(SupervisorParams, v))
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         rate = v["rate_hz"]
         static = World(self.scenario).static
+        self.lock = threading.Lock()
         self.core = Supervisor(self.rig, static, params, start_s=self._now_s(),
-                               watch_obstacles=bool(self.scenario.dynamic_obstacles))
+                               watch_obstacles=bool(self.scenario.dynamic_obstacles), period_s=1.0 / rate)
         self.status_pub = self.create_publisher(SystemStatus, "system_status", cv.qos("system_status"))
         self.diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", cv.qos("/diagnostics"))
-        self.create_subscription(CableTensions, "tensions", self._on_tensions, cv.qos("tensions"))
-        for k in range(1, self.rig.n_robots + 1):
+        # every input is an Inbox (mcss_ros.inbox): taken at the tick with its DDS receive time, so the
+        # streams wake nobody and a late tick still sees when each message arrived; depth = 1 s of stream
+        n = self.rig.n_robots
+        self.inputs = [(Inbox(self, CableTensions, "tensions", cv.qos("tensions"), depth=64), self._on_tensions)]
+        for k in range(1, n + 1):
             ns = robot_ns(k)
-            self.create_subscription(JointState, f"{ns}/joint_states", lambda m, i=k - 1: self._on_joints(i, m),
-                                     cv.qos(f"{ns}/joint_states"))
-            self.create_subscription(LinkStatus, f"{ns}/motion_link", lambda m, i=k - 1: self._on_link(i, m),
-                                     cv.qos(f"{ns}/motion_link"))
-        self.create_subscription(ObjectState, "object_state", self._on_object, cv.qos("object_state"))
-        self.create_subscription(ObstacleArray, "obstacles", self._on_obstacles, cv.qos("obstacles"))
-        self.create_subscription(ObjectSetpoint, "object_setpoint", self._on_setpoint, cv.qos("object_setpoint"))
-        self.create_subscription(CableTensions, "expected_tensions", self._on_expected, cv.qos("expected_tensions"))
+            self.inputs.append((Inbox(self, JointState, f"{ns}/joint_states", cv.qos(f"{ns}/joint_states"), depth=32),
+                                functools.partial(self._on_joints, k - 1)))
+            self.inputs.append((Inbox(self, LinkStatus, f"{ns}/motion_link", cv.qos(f"{ns}/motion_link"), depth=8),
+                                functools.partial(self._on_link, k - 1)))
+        self.inputs += [(Inbox(self, ObjectState, "object_state", cv.qos("object_state"), depth=32), self._on_object),
+                        (Inbox(self, ObstacleArray, "obstacles", cv.qos("obstacles"), depth=8), self._on_obstacles),
+                        (Inbox(self, ObjectSetpoint, "object_setpoint", cv.qos("object_setpoint"), depth=32),
+                         self._on_setpoint),
+                        (Inbox(self, CableTensions, "expected_tensions", cv.qos("expected_tensions"), depth=64),
+                         self._on_expected)]
         self.create_service(Trigger, "stop", self._on_stop)
         self.create_service(Trigger, "reset", self._on_reset)
         self._last_state = None
         self._last_faults = None
         self._diag_every = max(1, int(round(rate)))  # /diagnostics at 1 Hz and on every change
         self._ticks = 0
-        self.create_timer(1.0 / rate, self._tick)
-        self.get_logger().info(f"ready: supervising {self.rig.n_robots} robots at {rate:g} Hz")
+        self.ticker = Ticker(1.0 / rate, self._tick, name="supervisor-tick", on_error=self._tick_error).start()
+        self.get_logger().info(f"ready: supervising {self.rig.n_robots} robots at {rate:g} Hz; windows "
+                               + ", ".join(f"{k} {w:.2f} s" for k, w in windows.as_dict().items()))
+
+    def close(self) -> None:
+        self.ticker.stop()
 
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def _guard(self, what: str, fn, *a) -> None:
-        try:
-            fn(*a)
-        except ValueError as exc:
-            self.get_logger().error(f"{what} rejected: {exc}", throttle_duration_sec=1.0)
+    def _tick_error(self, exc: BaseException) -> None:
+        self.get_logger().error(f"tick: {type(exc).__name__}: {exc}", throttle_duration_sec=1.0)
 
-    @guarded
-    def _on_tensions(self, m: CableTensions) -> None:
-        self._guard("tensions", self.core.update_tensions, self._now_s(), list(m.tensions_n), list(m.valid))
+    def _take_inputs(self) -> None:
+        """Every queued message of every input, applied in the order they arrived."""
+        got = []
+        for box, handler in self.inputs:
+            got += [(t, i, handler, m) for i, (m, t) in enumerate(box.take())]
+        got.sort(key=lambda e: (e[0], e[1]))
+        for t, _i, handler, m in got:
+            try:
+                handler(m, t)
+            except ValueError as exc:
+                self.get_logger().error(f"{handler.__name__ if hasattr(handler, '__name__') else 'input'} "
+                                        f"rejected: {exc}", throttle_duration_sec=1.0)
 
-    @guarded
-    def _on_joints(self, i: int, m: JointState) -> None:
-        self._guard(f"robot_{i + 1}/joint_states", self.core.update_joints, i, self._now_s(), list(m.position))
+    def _on_tensions(self, m: CableTensions, t: float) -> None:
+        self.core.update_tensions(t, list(m.tensions_n), list(m.valid))
 
-    @guarded
-    def _on_link(self, i: int, m: LinkStatus) -> None:
-        self._guard(f"robot_{i + 1}/motion_link", self.core.update_link, i, self._now_s(), m.loss_fraction, m.delay_s)
+    def _on_joints(self, i: int, m: JointState, t: float) -> None:
+        self.core.update_joints(i, t, list(m.position))
 
-    @guarded
-    def _on_object(self, m: ObjectState) -> None:
+    def _on_link(self, i: int, m: LinkStatus, t: float) -> None:
+        self.core.update_link(i, t, m.loss_fraction, m.delay_s)
+
+    def _on_object(self, m: ObjectState, t: float) -> None:
         p = cv.xyz(m.position)
-        self._guard("object_state", self.core.update_object, self._now_s(), p, bool(m.valid) and bool(np.all(np.isfinite(p))))
+        self.core.update_object(t, p, bool(m.valid) and bool(np.all(np.isfinite(p))))
 
-    @guarded
-    def _on_obstacles(self, m: ObstacleArray) -> None:
-        try:
-            moving = cv.moving_set_from_msg(m)
-        except ValueError as exc:
-            self.get_logger().error(f"obstacles rejected: {exc}", throttle_duration_sec=1.0)
-            return
-        self.core.update_obstacles(self._now_s(), moving)
+    def _on_obstacles(self, m: ObstacleArray, t: float) -> None:
+        self.core.update_obstacles(t, cv.moving_set_from_msg(m))
 
-    @guarded
-    def _on_expected(self, m: CableTensions) -> None:
-        self.core.update_expected(self._now_s(), bool(m.valid) and all(m.valid))
+    def _on_expected(self, m: CableTensions, t: float) -> None:
+        self.core.update_expected(t, bool(m.valid) and all(m.valid))
 
-    @guarded
-    def _on_setpoint(self, m: ObjectSetpoint) -> None:
-        self.core.set_motion(m.mode != ObjectSetpoint.MODE_HOLD, self._now_s())
+    def _on_setpoint(self, m: ObjectSetpoint, t: float) -> None:
+        self.core.set_motion(m.mode != ObjectSetpoint.MODE_HOLD, t)
 
     def _on_stop(self, _req, res):
         self.get_logger().warning("stop requested: holding")
-        self.core.stop("stop requested")
+        with self.lock:
+            self.core.stop("stop requested")
         self._tick(force=True)
         res.success, res.message = True, "holding"
         return res
 
     def _on_reset(self, _req, res):
-        res.success, res.message = self.core.reset(self._now_s())
+        with self.lock:
+            self._take_inputs()
+            res.success, res.message = self.core.reset(self._now_s())
         if res.success:
             self.get_logger().info(res.message)
         else:
@@ -129,8 +149,12 @@ class SupervisorNode(Node):
         self._tick(force=True)
         return res
 
-    @guarded
     def _tick(self, force: bool = False) -> None:
+        with self.lock:  # the tick thread and the services
+            self._tick_locked(force)
+
+    def _tick_locked(self, force: bool) -> None:
+        self._take_inputs()
         a = self.core.evaluate(self._now_s())
         changed = a.state != self._last_state or a.active_faults != self._last_faults
         if a.new_faults:

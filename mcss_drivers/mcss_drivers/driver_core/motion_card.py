@@ -180,6 +180,11 @@ class MotionCardDriverCore(DeviceStreamCore):
         self.commands_sent += 1
         return dataclasses.replace(out, frame=frame)
 
+    @property
+    def next_heartbeat_s(self) -> Optional[float]:
+        """When the next HEARTBEAT is due (monotonic s; None before the first)."""
+        return self._next_heartbeat_s
+
     def heartbeat(self, now_s: float, timestamp_ns: int = 0) -> Optional[bytes]:
         """A HEARTBEAT frame when one is due at ``now_s`` (a monotonic clock; the first call emits one),
         else None. Missed periods are not burst."""

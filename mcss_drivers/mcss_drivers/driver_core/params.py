@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any, Dict, Mapping, Tuple
 
 from mcss_core import validation as val
+from mcss_core.freshness import STREAM_RATE_PARAMS
 from mcss_core.params import WORLD_PARAMS, ParameterError, ParamSpec, load_graph_scenario
 
 from ..transport import is_loopback
@@ -23,8 +24,7 @@ DriverConfigError = ParameterError
 COMMON_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     ParamSpec("udp_base_port", "int", 47800, "loopback UDP port plan (mcss_core.graph.UdpPorts)", 1024, 65535 - 400),
     ParamSpec("device_host", "string", "127.0.0.1", "where the devices (fake rig or real cards) listen; loopback"),
-    ParamSpec("stale_after_s", "float", 0.5, "s; a device stream older than this is stale", 0.001, 3600.0),
-)
+) + STREAM_RATE_PARAMS  # the devices' stream rates: the freshness windows (mcss_core.freshness)
 
 _ROBOT_INDEX = ParamSpec("robot_index", "int", 1, "robot k of this driver (namespace robot_<k>), 1..n_robots",
                          1, 255)

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from typing import Optional, Tuple
 
 from mcss_core import validation as val
+from mcss_core.freshness import STREAM_RATE_PARAMS
 
 __all__ = ["FaultSwitches", "FakeRigOptions", "OBSTACLE_CLOCKS", "checked_faults", "check_servo_order"]
 
@@ -33,6 +34,8 @@ def check_servo_order(value, field: str) -> int:
     """A servo order: the integer 1 (first order) or 2 (second order)."""
     return int(val.one_of(val.integer(value, field), field, (1, 2)))
 
+
+_RATES = {s.name: s for s in STREAM_RATE_PARAMS}  # the device stream rates: one definition
 
 @dataclass(frozen=True)
 class FaultSwitches:
@@ -120,14 +123,14 @@ class FakeRigOptions:
     card_max_speed_radps: float = 1.0
     card_max_accel_radps2: Optional[float] = 1.0
     max_substep_s: float = 1e-3
-    joint_state_rate_hz: float = 20.0
-    tension_rate_hz: float = 50.0
+    joint_state_rate_hz: float = _RATES["joint_state_rate_hz"].default
+    tension_rate_hz: float = _RATES["tension_rate_hz"].default
     tension_noise_std_n: float = 0.2
     tension_full_scale_n: Optional[float] = None
-    object_rate_hz: float = 20.0
+    object_rate_hz: float = _RATES["object_rate_hz"].default
     object_position_noise_std_m: float = 0.001
     object_velocity_noise_std_mps: float = 0.005
-    obstacle_rate_hz: float = 20.0
+    obstacle_rate_hz: float = _RATES["obstacle_rate_hz"].default
     obstacle_position_noise_std_m: float = 0.005
     obstacle_velocity_noise_std_mps: float = 0.01
     object_tracker_id: int = 0

@@ -67,17 +67,13 @@ DRIVER_HOST = "127.0.0.1"
 
 _O = FakeRigOptions
 #: the fake rig's parameters: the emulator options take their defaults from FakeRigOptions (one definition)
-FAKE_RIG_PARAMS = tuple(s for s in COMMON_PARAMS if s.name != "stale_after_s") + (
+FAKE_RIG_PARAMS = COMMON_PARAMS + (  # COMMON_PARAMS carry the device stream rates (mcss_core.freshness)
     ParamSpec("seed", "int", 1, "seed of the emulator's random generator (sensor noise)", 0, 2 ** 31 - 1),
     ParamSpec("physics_rate_hz", "float", 100.0, "Hz; emulator step rate (wall clock; the quasi-static physics step "
               "costs ~2 ms of Python)", 10.0, 2000.0),
     field_spec(_O, "obstacle_clock", "'motion': dynamic obstacles start when the object first moves "
                "motion_threshold_m (the scenario's t = 0 is the start of the motion); 'boot': at start"),
     field_spec(_O, "motion_threshold_m", "m; object displacement that starts the obstacle clock", 0.0, 1.0),
-    field_spec(_O, "joint_state_rate_hz", "Hz; JOINT_STATE stream of every motion card", 1.0, 1000.0),
-    field_spec(_O, "tension_rate_hz", "Hz; TENSION_READING stream of every DAQ channel", 1.0, 1000.0),
-    field_spec(_O, "object_rate_hz", "Hz; OBJECT_POSE stream of the object tracker", 1.0, 1000.0),
-    field_spec(_O, "obstacle_rate_hz", "Hz; OBSTACLE_LIST stream of the obstacle tracker", 0.1, 1000.0),
     field_spec(_O, "servo_natural_frequency_radps", "rad/s; ω_n of the emulated joint servos", 0.1, 1000.0),
     field_spec(_O, "card_max_accel_radps2", "rad/s²; the emulated cards' joint acceleration limit", 1e-3, 1000.0,
                kind="float"),

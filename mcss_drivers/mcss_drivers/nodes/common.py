@@ -64,11 +64,14 @@ class DriverNodeBase:
         ``ready`` in every process's log)."""
         self.get_logger().info(f"ready: {text}")
 
-    def start_health_reports(self, device: str, core) -> None:
-        """Once a second (executor timer): warn when ``device`` has been silent for more than
-        ``stale_after_s`` (once per silence), and every 5 s the rejected-frame counts if they grew."""
+    def start_health_reports(self, device: str, core, rate_param: str) -> None:
+        """Once a second (executor timer): warn when ``device`` has been silent for longer than its
+        stream's freshness window (:func:`mcss_core.freshness.stale_after_s` of the rate parameter
+        ``rate_param``; once per silence), and every 5 s the rejected-frame counts if they grew."""
+        from mcss_core.freshness import stale_after_s
+
         self._health = {"device": device, "core": core, "warned": False, "next_s": time.monotonic() + 5.0,
-                        "reported": 0}
+                        "reported": 0, "window_s": stale_after_s(self.params[rate_param], rate_param)}
         self.create_timer(1.0, self._report_health)
 
     def _report_health(self) -> None:
@@ -77,10 +80,10 @@ class DriverNodeBase:
         with self.lock:
             silent = h["core"].silent_for(now)
             rejected = dict(h["core"].frames.rejected)
-        stale = self.params["stale_after_s"]
+        stale = h["window_s"]
         if silent is not None and silent > stale:
             if not h["warned"]:
-                self.get_logger().warning(f"no frame from {h['device']} for {silent:.2f} s (stale_after_s {stale})")
+                self.get_logger().warning(f"no frame from {h['device']} for {silent:.2f} s (window {stale:.2f} s)")
                 h["warned"] = True
         else:
             h["warned"] = False
@@ -97,10 +100,10 @@ class DriverNodeBase:
         except Exception:  # noqa: BLE001 - the context may be shutting down
             pass
 
-    def receive_on(self, endpoint, handler) -> None:
-        """Start a :class:`UdpReceiver` on ``endpoint``."""
+    def receive_on(self, endpoint, handler, housekeeping=None) -> None:
+        """Start a :class:`UdpReceiver` on ``endpoint`` (with the node's periodic ``housekeeping``)."""
         self._threads.append(UdpReceiver(endpoint, handler, name=f"{self.NODE_NAME}-udp",
-                                         on_error=self._thread_error).start())
+                                         on_error=self._thread_error, housekeeping=housekeeping).start())
 
     def every(self, period_s: float, tick) -> None:
         """Start a :class:`Ticker`."""

@@ -5,7 +5,9 @@ joint speeds rad/s or empty = the cap), publishes ``joint_states`` (names robot_
 receive time) from the card's JOINT_STATE frames, and sends a HEARTBEAT every ``heartbeat_period_s``.
 Every frame both ways carries an HMAC-SHA256 tag with the key of :func:`driver_core.motion_card_key`
 (parameter motion_card_key_file or MCSS_MOTION_CARD_KEY; no key, no start) and a monotonic sequence
-number; forged, replayed and stale frames from the card are rejected and counted. Publishes
+number; forged, replayed and stale frames from the card are rejected and counted. The HEARTBEAT and
+``motion_link`` are the receive thread's housekeeping (:class:`mcss_ros.node.UdpReceiver`: done in the
+wake-ups the card's frames cause, on their own only when the card is silent). Publishes
 ``motion_link`` (mcss_msgs/LinkStatus, 4 Hz): the card frames' loss over 2 s and their extra delay
 (:class:`mcss_drivers.driver_core.LinkMonitor`), for the supervisor.
 Every check (joint limits of the rig, speed cap, bad values, frame and sequence rejections) is
@@ -27,6 +29,7 @@ from mcss_drivers.driver_core import MotionCardDriverCore, joint_names, motion_c
 from mcss_drivers.nodes.common import DriverNodeBase, run_driver
 
 NODE_NAME = "motion_card_driver"
+LINK_PERIOD_S = 0.25  # motion_link at 4 Hz
 
 
 class MotionCardDriverNode(DriverNodeBase, Node):
@@ -50,12 +53,10 @@ class MotionCardDriverNode(DriverNodeBase, Node):
                                  qos(f"robot_{k}/joint_command"))
         self._last_reject_log = {}
         self._suppressed = {}
-        self._heartbeat()
-        self.create_timer(p["heartbeat_period_s"] / 4.0, self._heartbeat)
         self.link_pub = self.create_publisher(LinkStatus, "motion_link", qos(f"robot_{k}/motion_link"))
-        self.create_timer(0.25, self._publish_link)
-        self.start_health_reports(f"the motion card of robot_{k}", self.core)
-        self.receive_on(self.ep, self._on_datagrams)
+        self._next_link_s = 0.0
+        self.start_health_reports(f"the motion card of robot_{k}", self.core, "joint_state_rate_hz")
+        self.receive_on(self.ep, self._on_datagrams, self._housekeeping)
         self.announce(
             f"robot_{k}: card at {p['device_host']}:{self.ports.motion_card(k)}, listening on "
             f"127.0.0.1:{self.ports.motion_card_driver(k)}; rig {self.rig.name}, speed cap "
@@ -82,17 +83,19 @@ class MotionCardDriverNode(DriverNodeBase, Node):
         else:
             self._suppressed[out.reason] = self._suppressed.get(out.reason, 0) + 1
 
-    def _publish_link(self) -> None:
+    def _housekeeping(self, now: float) -> float:  # receive thread: the HEARTBEAT when due, LinkStatus at 4 Hz
         with self.lock:
-            q = self.core.link.quality(time.monotonic())
-            rejected = sum(self.core.frames.rejected.values())
-        self.link_pub.publish(link_status_msg(q, rejected, self.get_clock().now()))
-
-    def _heartbeat(self) -> None:
-        with self.lock:
-            hb = self.core.heartbeat(time.monotonic(), time.time_ns())
+            hb = self.core.heartbeat(now, time.time_ns())
+            next_hb = self.core.next_heartbeat_s
+            link = None
+            if now >= self._next_link_s:
+                self._next_link_s = now + LINK_PERIOD_S
+                link = (self.core.link.quality(now), sum(self.core.frames.rejected.values()))
         if hb is not None:
             self.ep.send(hb)
+        if link is not None:
+            self.link_pub.publish(link_status_msg(link[0], link[1], self.get_clock().now()))
+        return min(next_hb, self._next_link_s)
 
     # -- card (receive thread) --
     def _on_datagrams(self, datagrams, now: float) -> None:

@@ -27,7 +27,7 @@ class ObjectTrackerNode(DriverNodeBase, Node):
         self.core = ObjectTrackerCore()
         self.ep = self.bind(self.ports.object_tracker())
         self.pub = self.create_publisher(ObjectState, "object_state", qos("object_state"))
-        self.start_health_reports("the object tracker", self.core)
+        self.start_health_reports("the object tracker", self.core, "object_rate_hz")
         self.receive_on(self.ep, self._on_datagrams)
         self.announce(f"object tracker on 127.0.0.1:{self.ports.object_tracker()}")
 

@@ -36,7 +36,7 @@ class ObstacleTrackerNode(DriverNodeBase, Node):
         self.static_pub = self.create_publisher(ObstacleArray, "static_obstacles", qos("static_obstacles"))
         self._publish_statics()
         self.create_timer(p["static_period_s"], self._publish_statics)
-        self.start_health_reports("the obstacle tracker", self.core)
+        self.start_health_reports("the obstacle tracker", self.core, "obstacle_rate_hz")
         self.receive_on(self.ep, self._on_datagrams)
         self.announce(f"obstacle tracker on 127.0.0.1:{self.ports.obstacle_tracker()}; scenario "
                       f"{self.scenario.name}: {len(self.statics)} static, dynamic {list(self.core.dynamic_ids)}")

@@ -9,7 +9,10 @@ the error code. A successful plan of a goal with `execute` set (the mission's) i
 
 Subscribes `static_obstacles` (mcss_msgs/ObstacleArray): when it arrives it replaces the scenario
 file's static obstacles; and `obstacles` (the tracker): moving obstacles now at rest (speed below
-parked_speed_mps) are planned around as static ones, so the cable check keeps the cables off them too. Parameters (config/mcss.yaml, section global_planner): scenario, rig,
+parked_speed_mps) are planned around as static ones, so the cable check keeps the cables off them too
+(an :class:`mcss_ros.inbox.Inbox`: read when a plan starts, not woken at 20 Hz). The process runs at
+nice +10 (:func:`mcss_ros.node.lower_priority`): planning never takes the CPU from the drivers, the
+supervisor, the local planner or the fake rig. Parameters (config/mcss.yaml, section global_planner): scenario, rig,
 planner_id, iterations, population, n_waypoints, v_nom_mps, a_max_mps2, see_dynamic, cable_check (default
 true here: the graph has no offline §8.4 cable optimisation, so the global stage keeps the cables of the
 least-variance formation clear of the static obstacles).
@@ -17,6 +20,7 @@ least-variance formation clear of the static obstacles).
 from __future__ import annotations
 
 import dataclasses
+import sys
 import threading
 import time
 
@@ -33,7 +37,8 @@ from mcss_core.errors import ErrorCode, McssError
 from mcss_core.stability import stability_map_for_rig
 from mcss_ros import conversions as cv
 from mcss_planning.node_params import GLOBAL_PLANNER_PARAMS
-from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
+from mcss_ros.inbox import Inbox
+from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, lower_priority, run_node, wants_help
 from mcss_planning.planners import GLOBAL_ALGORITHMS, PlanRequest, plan_global
 
 
@@ -58,9 +63,8 @@ class GlobalPlanner(Node):
         self.path_pub = self.create_publisher(Path, "global_path", cv.qos("global_path"))
         self.create_subscription(ObstacleArray, "static_obstacles", self._on_static, cv.qos("static_obstacles"),
                                  callback_group=group)
-        self.tracked = None
-        self.create_subscription(ObstacleArray, "obstacles", lambda m: setattr(self, "tracked", m),
-                                 cv.qos("obstacles"), callback_group=group)
+        self._tracked = None  # the newest tracked obstacles, read from the Inbox when a plan needs them
+        self.tracked_box = Inbox(self, ObstacleArray, "obstacles", cv.qos("obstacles"), depth=1)
         self.server = ActionServer(self, PlanPath, "plan_path", execute_callback=self._execute,
                                    goal_callback=self._on_goal, cancel_callback=lambda _g: CancelResponse.ACCEPT,
                                    callback_group=group)
@@ -80,10 +84,17 @@ class GlobalPlanner(Node):
         if changed:
             self.get_logger().info(f"static_obstacles: now {len(shapes)} obstacles (from the topic)")
 
+    def tracked(self):
+        """The newest ``obstacles`` message (None before the first)."""
+        got = self.tracked_box.latest()
+        if got is not None:
+            self._tracked = got[0]
+        return self._tracked
+
     def _parked(self) -> list:
         """Tracked moving obstacles now at rest (speed below parked_speed_mps), as static shapes: IDWA keeps
         the payload off them, but only the global stage's cable check keeps the cables off."""
-        msg = self.tracked
+        msg = self.tracked()
         if msg is None or self.parked_speed <= 0.0:
             return []
         out = []
@@ -170,6 +181,8 @@ class GlobalPlanner(Node):
 
 
 def main(args=None) -> int:
+    if not wants_help(sys.argv if args is None else [sys.argv[0]] + list(args)):
+        lower_priority()  # planning runs below the drivers, the supervisor, the local planner, the fake rig
     return run_node("global_planner", GlobalPlanner, GLOBAL_PLANNER_PARAMS, help_text("global_planner", __doc__, GLOBAL_PLANNER_PARAMS), args, multithreaded=True)
 
 

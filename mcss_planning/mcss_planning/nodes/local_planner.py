@@ -43,6 +43,7 @@ from mcss_planning.executor import PathFollower
 from mcss_planning.idwa import MODE_AVOID, MODE_REJOIN, MODE_TRACK, GlobalPath, IdwaParams, LocalWorld
 from mcss_core.params import dataclass_values
 from mcss_planning.node_params import LOCAL_PLANNER_MODES, LOCAL_PLANNER_PARAMS
+from mcss_ros.inbox import Inbox
 from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
 from mcss_planning.tracking import PredictedObstacles
 
@@ -83,8 +84,9 @@ class LocalPlanner(Node):
         self.ev_pub = self.create_publisher(LocalPlannerDecision, "local_planner/decision",
                                             cv.qos("local_planner/decision"))
         self.create_subscription(Path, "global_path", self._on_path, cv.qos("global_path"))
-        self.create_subscription(ObstacleArray, "obstacles", self._on_obstacles, cv.qos("obstacles"))
-        self.create_subscription(ObjectState, "object_state", self._on_object, cv.qos("object_state"))
+        # the tracker streams are read at the tick (Inboxes: newest only, no wake-up per message)
+        self.obstacle_box = Inbox(self, ObstacleArray, "obstacles", cv.qos("obstacles"), depth=1)
+        self.object_box = Inbox(self, ObjectState, "object_state", cv.qos("object_state"), depth=1)
         self.create_subscription(SystemStatus, "system_status", self._on_status, cv.qos("system_status"))
         self.timer = self.create_timer(self.params.dt_s, self._tick)
         self.get_logger().info(f"ready: {self.mode} at {1.0 / self.params.dt_s:.1f} Hz on {self.scenario.name}")
@@ -93,14 +95,14 @@ class LocalPlanner(Node):
     def _now_s(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    @guarded
-    def _on_obstacles(self, msg: ObstacleArray) -> None:
-        self.last_obstacles = msg
-
-    @guarded
-    def _on_object(self, msg: ObjectState) -> None:
-        if msg.valid:
-            self.object_position = cv.xyz(msg.position)
+    def _take_inputs(self) -> None:
+        """The newest obstacle list and object state, if new ones came."""
+        got = self.obstacle_box.latest()
+        if got is not None:
+            self.last_obstacles = got[0]
+        got = self.object_box.latest()
+        if got is not None and got[0].valid:
+            self.object_position = cv.xyz(got[0].position)
 
     @guarded
     def _on_status(self, msg: SystemStatus) -> None:
@@ -118,6 +120,7 @@ class LocalPlanner(Node):
             return
         self.last_path_stamp = stamp
         pts, _times = cv.path_from_msg(msg)
+        self._take_inputs()
         if self.status_state in _HOLD_STATES:
             self._refuse("system is holding or in fault; reset first")
             return
@@ -209,6 +212,7 @@ class LocalPlanner(Node):
         now = self._now_s()
         period = None if self._last_tick is None else now - self._last_tick
         self._last_tick = now
+        self._take_inputs()
         f = self.follower
         if f is None:
             self._idle_ticks += 1

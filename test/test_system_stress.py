@@ -1,0 +1,106 @@
+"""The graph under CPU load: it never faults from its own lateness (issue 15), on both rigs.
+
+Two extra processes spin at normal priority for the whole module, competing with the graph for the
+machine's two cores (a lab PC also runs RViz, a browser, a recorder). On each rig the graph on the fake
+rig runs goals back and forth between the scenario's start and goal until it has spent at least
+MIN_MOTION_S in motion (EXECUTING in system_status). A fault of another kind (the motion problems of a
+later issue: tension limits, clearance, coordination) is recorded, the supervisor is reset and the test
+goes on; a stale stream or a late supervisor fails it at once: those would be the graph faulting from
+its own load. Then, under the same load and at rest, one tension sensor goes silent and the fault must
+be named within the bound of test_system_faults.py (1.5 s). The largest inter-arrival gap of every
+stream the supervisor saw (its /diagnostics) is printed: the jitter behind mcss_core.freshness.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from mcss_core.config import load_scenario
+from mcss_core.errors import ErrorCode
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # --import-mode=importlib adds no test folder
+from graph_harness import graph_and_client  # noqa: E402
+
+MIN_MOTION_S = 60.0
+RIGS = {"paper_sim": "scenario1", "lab_rig": "lab"}
+OWN_LOAD = ("stale", "supervisor_late")
+
+
+@pytest.fixture(scope="module")
+def busy():
+    """Two CPU-bound processes at normal priority, stopped at the end of the module."""
+    procs = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(2)]
+    yield procs
+    for p in procs:
+        p.kill()
+        p.wait()
+
+
+def _motion_s(status_log) -> float:
+    """Seconds spent EXECUTING in a status log of (arrival, state, faults)."""
+    total, since = 0.0, None
+    for t, state, _faults in status_log:
+        if state == "EXECUTING" and since is None:
+            since = t
+        elif state != "EXECUTING" and since is not None:
+            total, since = total + t - since, None
+    if since is not None:
+        total += time.monotonic() - since
+    return total
+
+
+def _own_load_faults(status_log):
+    return sorted({f for _t, _s, faults in status_log for f in faults if any(k in f for k in OWN_LOAD)})
+
+
+@pytest.mark.parametrize("rig", sorted(RIGS))
+def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_path):
+    sc = load_scenario(RIGS[rig])
+    other_faults = []
+    with graph_and_client(tmp_path, extra_args=["--scenario", sc.name, "--rig", rig]) as (g, client):
+        targets = [tuple(sc.goal_m), tuple(sc.start_m)]
+        n_goals, reached = 0, 0
+        deadline = time.monotonic() + 600.0
+        while _motion_s(client.status_log) < MIN_MOTION_S:
+            assert time.monotonic() < deadline, f"only {_motion_s(client.status_log):.0f} s of motion in 600 s"
+            res, _ = client.move_object(targets[n_goals % 2], timeout_s=240)
+            n_goals += 1
+            own = _own_load_faults(client.status_log)
+            assert not own, f"goal {n_goals}: the graph faulted from its own load: {own}; {res.error_msg}"
+            if res.error_code == int(ErrorCode.NONE):
+                reached += 1
+                continue
+            other_faults.append(f"goal {n_goals}: {ErrorCode(res.error_code).name}: {res.error_msg}")
+            time.sleep(1.0)
+            if client.status is not None and client.status.state_name in ("FAULT", "HOLDING"):
+                ok = client.trigger("reset")
+                assert ok.success, ok.message
+            # the object is where the fault left it: go on from there to the next target
+        gaps = client.diag_values.get("mcss/supervisor", {})
+        print(f"\n{rig}: {n_goals} goals, {reached} reached, {_motion_s(client.status_log):.0f} s in motion under "
+              f"load; other faults (reset): {other_faults or 'none'}")
+        print(f"{rig}: supervisor {gaps.get('late_evaluations')} late evaluations, worst gap "
+              f"{gaps.get('worst_evaluation_gap_s')} s; largest stream gaps: "
+              + ", ".join(f"{k.split('/', 1)[1]} {v}" for k, v in gaps.items() if k.startswith("max_gap_s/")))
+        # a silent tension sensor under the same load, at rest: named within the fault tests' bound
+        time.sleep(2.0)
+        if client.status is not None and client.status.state_name in ("FAULT", "HOLDING"):
+            assert client.trigger("reset").success
+        n_log = len(client.status_log)
+        assert g.set_faults(tension_silent=True, robots=[1])["ok"]
+        t_inject = time.monotonic()
+        seen = None
+        while seen is None and time.monotonic() < t_inject + 4.0:
+            seen = next((t for t, state, faults in client.status_log[n_log:]
+                         if state == "FAULT" and "tension_stale:robot_2" in faults), None)
+            time.sleep(0.05)
+        assert seen is not None, client.status_log[-3:]
+        print(f"{rig}: tension_silent robot_2 under load: FAULT seen {(seen - t_inject) * 1e3:.0f} ms after the "
+              f"injection")
+        assert seen - t_inject < 1.5
+        assert _own_load_faults(client.status_log[n_log:]) == ["tension_stale:robot_2"]
+        assert g.set_faults()["ok"]
