@@ -82,6 +82,7 @@ class FakeMotionCard(StreamingDevice):
         self._phi, self._phi_h = np.eye(2), None
         self._target = q0.copy()
         self._speed = vmax.copy()
+        self._fixed_point_h: Optional[float] = None  # sub-step length verified to leave the state unchanged
         self._limit_commanded = False
         self._key = None if key is None else check_key(key)
         super().__init__(self.robot_index, state_rate_hz, rng, key=self._key, faults=faults, epoch_ns=epoch_ns,
@@ -148,6 +149,7 @@ class FakeMotionCard(StreamingDevice):
             self.out_of_limit_commands += 1
         self._target = np.clip(q, self._lo, self._hi)
         self._speed = np.minimum(np.asarray(command.max_speeds_radps, dtype=float), self.card_max_speed_radps)
+        self._fixed_point_h = None  # a new target: the rest verified for the old one no longer holds
         self.commands_accepted += 1
 
     def handle(self, data: bytes, t_s: Optional[float] = None) -> List[bytes]:
@@ -184,50 +186,73 @@ class FakeMotionCard(StreamingDevice):
 
     # -- dynamics --
     def step(self, dt_s: float) -> None:
-        """Advance the servo by ``dt_s`` (sub-steps of at most ``max_substep_s``)."""
+        """Advance the servo by ``dt_s`` (sub-steps of at most ``max_substep_s``).
+
+        At rest (every joint on its target, at zero speed) a sub-step maps the state to itself; once one
+        sub-step of length h has been verified to leave every joint's (q, q̇) bit for bit unchanged, the
+        steps of that h are skipped until a command or a new h arrives (the step is a deterministic
+        function of (q, q̇, target, speed limit, h), so skipping it is exact, not an approximation). An
+        idle rig then costs no servo arithmetic: the sub-step loop was 12 % of a physics step."""
         dt = val.positive(dt_s, "dt_s")
         n = max(1, int(math.ceil(dt / self.max_substep_s - 1e-9)))
         h = dt / n
-        w = self.natural_frequency_radps
-        first = self.servo_order == 1
-        if first:
-            keep = math.exp(-w * h)
-        else:
-            (p00, p01), (p10, p11) = self._transition(h)
-        dv_max = self.max_accel_radps2 * h
+        if self._fixed_point_h == h:
+            self.time_s += dt
+            return
+        coeffs = self._substep_coefficients(h)
         q_out, v_out = [], []
         for j in range(3):  # three scalar joints: plain floats beat tiny numpy arrays here
-            q, v = float(self._q[j]), float(self._v[j])
-            tgt, vmax = float(self._target[j]), float(self._speed[j])
-            lo, hi = float(self._lo[j]), float(self._hi[j])
-            for _ in range(n):
-                e = q - tgt
-                if first:  # exact exponential step; v = the sub-step's mean speed
-                    q_new = tgt + e * keep
-                    v_new = (q_new - q) / h
-                else:  # exact step of the linear servo (state-transition matrix)
-                    q_new, v_new = tgt + p00 * e + p01 * v, p10 * e + p11 * v
-                v_des = v_new
-                if v_des > vmax or v_des < -vmax:  # speed limit
-                    v_des = vmax if v_des > vmax else -vmax
-                if v_des * e < 0.0:  # toward the target: brake in time, |v| ≤ sqrt(2 a_max |e|)
-                    v_brake = math.sqrt(2.0 * self.max_accel_radps2 * abs(e))
-                    if abs(v_des) > v_brake:
-                        v_des = math.copysign(v_brake, v_des)
-                dv = v_des - v
-                if dv > dv_max or dv < -dv_max:  # acceleration limit
-                    v_des = v + (dv_max if dv > 0.0 else -dv_max)
-                if v_des != v_new:  # limited: constant acceleration over the sub-step
-                    v_new = v_des
-                    q_new = q + 0.5 * (v + v_new) * h
-                q, v = q_new, v_new
-                if q < lo or q > hi:  # hard stop at the joint limit
-                    q = lo if q < lo else hi
-                    v = 0.0
+            q, v = self._advance_joint(j, float(self._q[j]), float(self._v[j]), n, h, coeffs)
             q_out.append(q)
             v_out.append(v)
         self._q, self._v = np.array(q_out), np.array(v_out)
         self.time_s += dt
+        if all(q == t for q, t in zip(q_out, self._target.tolist())) and not any(v_out):
+            # on the target at rest: is one sub-step the identity (bit for bit, signed zeros included)?
+            again = [self._advance_joint(j, q_out[j], v_out[j], 1, h, coeffs) for j in range(3)]
+            if np.array(again).tobytes() == np.stack([self._q, self._v], axis=1).tobytes():
+                self._fixed_point_h = h
+
+    def _substep_coefficients(self, h: float):
+        if self.servo_order == 1:
+            return math.exp(-self.natural_frequency_radps * h)
+        return self._transition(h)
+
+    def _advance_joint(self, j: int, q: float, v: float, n: int, h: float, coeffs):
+        """Joint ``j`` from (q, v) after ``n`` sub-steps of ``h`` (the servo law of the module docstring)."""
+        first = self.servo_order == 1
+        if first:
+            keep = coeffs
+        else:
+            (p00, p01), (p10, p11) = coeffs
+        dv_max = self.max_accel_radps2 * h
+        tgt, vmax = float(self._target[j]), float(self._speed[j])
+        lo, hi = float(self._lo[j]), float(self._hi[j])
+        for _ in range(n):
+            e = q - tgt
+            if first:  # exact exponential step; v = the sub-step's mean speed
+                q_new = tgt + e * keep
+                v_new = (q_new - q) / h
+            else:  # exact step of the linear servo (state-transition matrix)
+                q_new, v_new = tgt + p00 * e + p01 * v, p10 * e + p11 * v
+            v_des = v_new
+            if v_des > vmax or v_des < -vmax:  # speed limit
+                v_des = vmax if v_des > vmax else -vmax
+            if v_des * e < 0.0:  # toward the target: brake in time, |v| ≤ sqrt(2 a_max |e|)
+                v_brake = math.sqrt(2.0 * self.max_accel_radps2 * abs(e))
+                if abs(v_des) > v_brake:
+                    v_des = math.copysign(v_brake, v_des)
+            dv = v_des - v
+            if dv > dv_max or dv < -dv_max:  # acceleration limit
+                v_des = v + (dv_max if dv > 0.0 else -dv_max)
+            if v_des != v_new:  # limited: constant acceleration over the sub-step
+                v_new = v_des
+                q_new = q + 0.5 * (v + v_new) * h
+            q, v = q_new, v_new
+            if q < lo or q > hi:  # hard stop at the joint limit
+                q = lo if q < lo else hi
+                v = 0.0
+        return q, v
 
     def _transition(self, h: float) -> np.ndarray:
         """exp(A h) of the servo error dynamics [ė; v̇] = [[0, 1], [−ω², −2ζω]] [e; v] (cached per h)."""
