@@ -308,11 +308,11 @@ class FakeRigProcess:
         self._next_log_s = self.rig.time_s + LOG_PERIOD_S
 
     def _record_tensions(self) -> None:
-        st = self.rig.state
-        if not st.physics_ok:
+        ct = self.rig.tensions
+        if not ct.defined:
             self.tension_undefined_steps += 1
             return
-        t = np.asarray(st.tensions_n)
+        t = ct.tensions_n
         self._tmin_per_cable = np.minimum(self._tmin_per_cable, t)
         self._tmax_per_cable = np.maximum(self._tmax_per_cable, t)
 
@@ -366,7 +366,7 @@ class FakeRigProcess:
         """Advance the emulator by ``n_steps`` fixed steps of 1/physics_rate_hz, then send the frames due
         (a device's missed emission slots are skipped, not burst)."""
         for _ in range(int(n_steps)):
-            self.rig.step(self.period_s)
+            self.rig.advance(self.period_s)
             self.steps += 1
             self._record_tensions()
             if self._log is not None and self.rig.time_s >= self._next_log_s - 1e-9:

@@ -122,8 +122,9 @@ class FakeRig:
         self.set_faults(FaultSwitches() if faults is None else faults)
         self._initial_object_m: Optional[np.ndarray] = None
         self._motion_started_s: Optional[float] = None
-        self._state = self._physics(0.0)
-        if not self._state.physics_ok:
+        self._state: Optional[RigState] = None
+        self._physics(0.0)
+        if not self._tensions.defined:
             raise ValueError("initial_joints_rad: the robot ends admit no equilibrium of the object "
                              "(ends too far apart for the cables)")
 
@@ -151,6 +152,9 @@ class FakeRig:
 
     @property
     def state(self) -> RigState:
+        """The snapshot of the physics after the last step (made on first reading)."""
+        if self._state is None:
+            self._state = self._snapshot()
         return self._state
 
     @property
@@ -195,19 +199,28 @@ class FakeRig:
         """(m, 3) true reference points of the scenario's dynamic obstacles now (no tracker noise)."""
         return frozen_array(self.obstacle_tracker.true_positions(self.obstacle_time_s))
 
-    def _physics(self, dt: float) -> RigState:
+    def _physics(self, dt: float) -> None:
+        """Advance the plant to the joints now. The :class:`RigState` snapshot is made from what this
+        step computed only when it is read (:attr:`state`): the process reads the tensions every step
+        but the whole snapshot only for the 10 Hz log, and making it (copies, the obstacles' true
+        positions) was ~60 us of every step."""
         q = np.stack([c.joints_rad for c in self.motion_cards])
         qd = np.stack([c.velocities_radps for c in self.motion_cards])
-        ps = self.plant.advance(q, dt)
-        ct = self._tensions = ps.tensions
+        ps = self._plant_state = self.plant.advance(q, dt)
+        self._tensions = ps.tensions
         if ps.object_ok:
             if self._initial_object_m is None:
                 self._initial_object_m = np.array(ps.object_m)
             elif self._motion_started_s is None and \
                     float(np.linalg.norm(ps.object_m - self._initial_object_m)) > self.options.motion_threshold_m:
                 self._motion_started_s = self.time_s
-        t_obs = self.obstacle_time_at(self.time_s)
-        return RigState(time_s=self.time_s, joints_rad=frozen_array(q), joint_velocities_radps=frozen_array(qd),
+        self._joints = (self.time_s, q, qd, self.obstacle_time_at(self.time_s))
+        self._state = None
+
+    def _snapshot(self) -> RigState:
+        t, q, qd, t_obs = self._joints
+        ps, ct = self._plant_state, self._tensions
+        return RigState(time_s=t, joints_rad=frozen_array(q), joint_velocities_radps=frozen_array(qd),
                         ends_m=ps.ends_m, attachment_m=ps.attachment_m, object_m=ps.object_m,
                         object_velocity_mps=ps.object_velocity_mps, object_accel_mps2=ps.object_accel_mps2,
                         taut=frozen_array(ct.taut, bool), tensions_n=frozen_array(ct.tensions_n),
@@ -216,12 +229,16 @@ class FakeRig:
 
     def step(self, dt_s: float) -> RigState:
         """Advance every device and the physics by ``dt_s`` > 0; returns the new state."""
+        self.advance(dt_s)
+        return self.state
+
+    def advance(self, dt_s: float) -> None:
+        """:meth:`step` without making the snapshot (the process's loop: it reads :attr:`tensions`)."""
         dt = val.positive(dt_s, "dt_s")
         for card in self.motion_cards:
             card.step(dt)
         self.time_s += dt
-        self._state = self._physics(dt)
-        return self._state
+        self._physics(dt)
 
     # -- frames --
     def handle(self, frame_bytes: bytes, device: Optional[DeviceRef] = None) -> List[OutgoingFrame]:
@@ -261,15 +278,16 @@ class FakeRig:
         t = self.time_s if t_s is None else float(t_s)
         if not math.isfinite(t) or t > self.time_s + TIME_EPS_S:
             raise ValueError(f"t_s: {t_s!r} is ahead of the emulator time {self.time_s!r}; step() first")
-        st = self._state
+        ps = self._plant_state
+        # the tracker ignores the position of an invalid state; a valid one is finite (no NaN to clear)
+        obj_m = ps.object_m if ps.object_ok else np.nan_to_num(ps.object_m)
         out: List[OutgoingFrame] = []
         for k, card in enumerate(self.motion_cards):
             out += [OutgoingFrame(DeviceRef(DeviceKind.MOTION_CARD, k), d) for d in card.outgoing(t)]
         out += [OutgoingFrame(DeviceRef(DeviceKind.TENSION_SENSOR, k), d)
                 for k, d in self.tension_daq.outgoing(t, self._tensions)]
         out += [OutgoingFrame(DeviceRef(DeviceKind.OBJECT_TRACKER), d)
-                for d in self.object_tracker.outgoing(t, np.nan_to_num(st.object_m), st.object_velocity_mps,
-                                                      st.physics_ok)]
+                for d in self.object_tracker.outgoing(t, obj_m, ps.object_velocity_mps, self._tensions.defined)]
         out += [OutgoingFrame(DeviceRef(DeviceKind.OBSTACLE_TRACKER), d)
                 for d in self.obstacle_tracker.outgoing(t, self.obstacle_time_at(t), self.obstacles_moving_at(t))]
         return out
