@@ -93,7 +93,7 @@
 /**/fake_rig:
   ros__parameters:
     seed: 1                       # sensor noise
-    physics_rate_hz: 100.0        # emulator step rate (the physics step costs ~2 ms of Python)
+    physics_rate_hz: 100.0        # emulator step rate (~2 ms of Python a step in motion, ~0 at rest)
     joint_state_rate_hz: 20.0     # device stream rates (the emulator's own defaults are 100 Hz); every
     tension_rate_hz: 50.0         # message is a Python callback in several nodes on 2 cores
     object_rate_hz: 20.0

@@ -18,12 +18,14 @@ motion, as in the paper's simulations). ``RigState.obstacle_time_s`` and
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 from typing import Optional, Tuple
 
 from mcss_core import validation as val
 
-__all__ = ["FaultSwitches", "FakeRigOptions", "OBSTACLE_CLOCKS", "checked_faults", "check_servo_order"]
+__all__ = ["FaultSwitches", "FakeRigOptions", "OBSTACLE_CLOCKS", "checked_faults", "check_servo_order",
+           "fault_switches_from_json"]
 
 #: values of FakeRigOptions.obstacle_clock
 OBSTACLE_CLOCKS = ("boot", "motion")
@@ -99,6 +101,24 @@ def checked_faults(faults) -> FaultSwitches:
     if not isinstance(faults, FaultSwitches):
         raise ValueError(f"faults: expected FaultSwitches, got {type(faults).__name__}")
     return faults
+
+
+def fault_switches_from_json(data: bytes) -> FaultSwitches:
+    """``{"faults": {...}}`` → FaultSwitches; ValueError naming the field for anything else."""
+    try:
+        doc = json.loads(bytes(data).decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise ValueError(f"fault control: not JSON ({exc})") from None
+    if not isinstance(doc, dict) or set(doc) != {"faults"} or not isinstance(doc["faults"], dict):
+        raise ValueError('fault control: expected {"faults": {field: value, ...}}')
+    known = {f.name for f in dataclasses.fields(FaultSwitches)}
+    for name in doc["faults"]:
+        if name not in known:
+            raise ValueError(f"fault control: faults.{name}: unknown switch (known: {', '.join(sorted(known))})")
+    kw = dict(doc["faults"])
+    if isinstance(kw.get("robots"), list):
+        kw["robots"] = tuple(kw["robots"])
+    return FaultSwitches(**kw)
 
 
 @dataclass(frozen=True)

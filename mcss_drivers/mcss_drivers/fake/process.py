@@ -10,18 +10,24 @@ tension_rate_hz, object_rate_hz, obstacle_rate_hz); command-line flags override 
 It builds :class:`mcss_drivers.fake.FakeRig` for the scenario (``rng =
 numpy.random.default_rng(seed)``), binds one :class:`~mcss_drivers.transport.UdpEndpoint` per motion
 card at ``UdpPorts.motion_card(k)`` and one sensor source at ``UdpPorts.sensor_source()`` (host
-``device_host``, loopback only) and runs at ``physics_rate_hz`` on the monotonic wall clock: every
-datagram received on card k's socket goes to ``rig.handle(data, DeviceRef(MOTION_CARD, k − 1))`` and
-the replies back to its sender; the emulator then advances by the wall time elapsed, in fixed steps of
-1/physics_rate_hz (``rig.step`` is called with a constant dt: the emulator's object acceleration is a
-finite difference over its steps, and steps of uneven length, as a loaded machine's scheduler gives,
-would put spurious spikes into the accelerations and so into the tensions); a backlog of more than
-:data:`MAX_STEP_S` (the process was not scheduled) is dropped, so the emulator time then lags the
-wall clock (``slipped_s`` in the statistics). The frames of ``rig.outgoing()`` go to the drivers on
-127.0.0.1 (motion card k from
-its own socket to ``motion_card_driver(k)``; tension channel k, the object tracker and the obstacle
-tracker from the sensor source to ``tension_sensor_driver(k)``, ``object_tracker()``,
-``obstacle_tracker()``).
+``device_host``, loopback only) and runs at ``physics_rate_hz`` on the monotonic wall clock, one
+wake-up per tick (:meth:`FakeRigProcess.pump`): it sleeps until the tick, hands every datagram that
+came meanwhile on card k's socket to ``rig.handle(data, DeviceRef(MOTION_CARD, k − 1))`` (replies back
+to its sender), advances the emulator by the wall time elapsed in fixed steps of 1/physics_rate_hz
+(``rig.advance`` with a constant dt: the emulator's object acceleration is a finite difference over
+its steps, and steps of uneven length, as a loaded machine's scheduler gives, would put spurious
+spikes into the accelerations and so into the tensions) and sends every frame due at the tick; a
+backlog of more than :data:`MAX_STEP_S` (the process was not scheduled) is dropped, so the emulator
+time then lags the wall clock (``slipped_s`` in the statistics). The frames of ``rig.outgoing()`` go
+to the drivers on 127.0.0.1 (motion card k from its own socket to ``motion_card_driver(k)``; tension
+channel k, the object tracker and the obstacle tracker from the sensor source to
+``tension_sensor_driver(k)``, ``object_tracker()``, ``obstacle_tracker()``).
+
+CPU (2-core VM, default params): a wake-up costs ~100 us, a woken loop iteration ~0.3 ms, a physics
+step in motion ~2 ms once per wake (cold caches; ~0.65 ms in a hot loop); hence one wake per tick and
+no work at rest (exact skips: :meth:`FakeMotionCard.step`, :meth:`QuasiStaticPlant.advance`). Idle:
+23-26 % of a core before, ~8 % after. 100 Hz is the lowest step rate on which the 50 Hz and the 20 Hz
+streams all fall on ticks (at 50 Hz the 20 Hz frames would leave 40/60 ms apart), so it is kept.
 
 Output: ``fake_rig: ready scenario=<name> robots=<n> udp_base_port=<p>`` on stdout once bound; on
 SIGTERM/SIGINT (or after ``--duration-s``) one JSON line of final statistics (see
@@ -55,7 +61,7 @@ from mcss_core.params import field_spec
 from ..driver_core import (COMMON_PARAMS, MOTION_CARD_KEY_FILE, DriverConfigError, ParamSpec, load_graph_scenario,
                            motion_card_key)
 from ..transport import TransportError, UdpEndpoint, is_loopback
-from .faults import OBSTACLE_CLOCKS, FakeRigOptions, FaultSwitches
+from .faults import OBSTACLE_CLOCKS, FakeRigOptions, FaultSwitches, fault_switches_from_json
 from .rig import DeviceKind, DeviceRef, FakeRig, OutgoingFrame
 
 __all__ = ["FAKE_RIG_PARAMS", "MAX_STEP_S", "LOG_PERIOD_S", "FakeRigSettings", "parse_args", "settings_from",
@@ -69,8 +75,7 @@ _O = FakeRigOptions
 #: the fake rig's parameters: the emulator options take their defaults from FakeRigOptions (one definition)
 FAKE_RIG_PARAMS = tuple(s for s in COMMON_PARAMS if s.name != "stale_after_s") + (
     ParamSpec("seed", "int", 1, "seed of the emulator's random generator (sensor noise)", 0, 2 ** 31 - 1),
-    ParamSpec("physics_rate_hz", "float", 100.0, "Hz; emulator step rate (wall clock; the quasi-static physics step "
-              "costs ~2 ms of Python)", 10.0, 2000.0),
+    ParamSpec("physics_rate_hz", "float", 100.0, "Hz; emulator step rate (wall clock; ~2 ms a step)", 10.0, 2000.0),
     field_spec(_O, "obstacle_clock", "'motion': dynamic obstacles start when the object first moves "
                "motion_threshold_m (the scenario's t = 0 is the start of the motion); 'boot': at start"),
     field_spec(_O, "motion_threshold_m", "m; object displacement that starts the obstacle clock", 0.0, 1.0),
@@ -324,10 +329,13 @@ class FakeRigProcess:
         else:
             self.send_dropped[of.device.kind.value] += 1
 
-    def receive_commands(self) -> int:
-        """Hand every waiting datagram of the card sockets to the rig; replies go back to the sender."""
+    def receive_commands(self, ready: Optional[Sequence[UdpEndpoint]] = None) -> int:
+        """Hand every waiting datagram of the card sockets (those in ``ready``; default all) to the rig;
+        replies go back to the sender."""
         n = 0
         for k, ep in enumerate(self.cards):
+            if ready is not None and ep not in ready:
+                continue
             for dg in ep.recv_many(256):
                 n += 1
                 for reply in self.rig.handle(dg.data, DeviceRef(DeviceKind.MOTION_CARD, k)):
@@ -377,13 +385,19 @@ class FakeRigProcess:
             self._send(of)
 
     def pump(self) -> None:
-        """Wait for a command datagram until the next tick, take what came, and step if the tick is due."""
-        now = self._clock()
-        wait = self._next_tick - now
+        """One tick, one wake-up: sleep until it is due (not watching the sockets), hand the datagrams
+        that came meanwhile to the rig, step, send the frames. A command thus takes effect before the
+        same step as when every arrival woke the process (the servo reads its target only in a step);
+        only a HEARTBEAT reply leaves up to one tick later (see the module docstring for the costs)."""
+        wait = self._next_tick - self._clock()
         if wait > 0.0:
-            select.select(self.cards + [self.control], [], [], wait)
-        self.receive_commands()
-        self.receive_faults()
+            time.sleep(wait)
+        socks = self.cards + [self.control]
+        ready = select.select(socks, [], [], 0.0)[0]
+        if ready:
+            self.receive_commands(ready)
+            if self.control in ready:
+                self.receive_faults()
         now = self._clock()
         if now >= self._next_tick:
             n = int((now - self._t_sim) / self.period_s + 1e-9)
@@ -454,24 +468,6 @@ class FakeRigProcess:
         if self._log is not None:
             self._log.close()
             self._log = None
-
-
-def fault_switches_from_json(data: bytes) -> FaultSwitches:
-    """``{"faults": {...}}`` → FaultSwitches; ValueError naming the field for anything else."""
-    try:
-        doc = json.loads(bytes(data).decode("utf-8"))
-    except (UnicodeDecodeError, ValueError) as exc:
-        raise ValueError(f"fault control: not JSON ({exc})") from None
-    if not isinstance(doc, dict) or set(doc) != {"faults"} or not isinstance(doc["faults"], dict):
-        raise ValueError('fault control: expected {"faults": {field: value, ...}}')
-    known = {f.name for f in dataclasses.fields(FaultSwitches)}
-    for name in doc["faults"]:
-        if name not in known:
-            raise ValueError(f"fault control: faults.{name}: unknown switch (known: {', '.join(sorted(known))})")
-    kw = dict(doc["faults"])
-    if isinstance(kw.get("robots"), list):
-        kw["robots"] = tuple(kw["robots"])
-    return FaultSwitches(**kw)
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
