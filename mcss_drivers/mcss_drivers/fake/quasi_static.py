@@ -17,6 +17,7 @@ Only the lumped attachment is emulated; a rig with ``attachment: distinct`` is r
 """
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 from typing import Optional, Tuple
@@ -52,6 +53,14 @@ class HangingPoint:
     ok: bool
 
 
+@functools.lru_cache(maxsize=None)
+def _combinations(n: int, r: int) -> np.ndarray:
+    """(r, C(n, r)) index rows of the r-subsets of n cables (constant per n: built once, read-only)."""
+    idx = np.array(list(itertools.combinations(range(n), r))).T
+    idx.setflags(write=False)
+    return idx
+
+
 def _unit(v: np.ndarray, name: str) -> np.ndarray:
     n = float(np.linalg.norm(v))
     if not n > 0.0:
@@ -78,7 +87,7 @@ def hanging_point(ends_m, cable_length_m: float, load_direction=(0.0, 0.0, 1.0))
     n = len(P)
     cands = [P - L * d]
     if n >= 2:
-        i, j = np.array(list(itertools.combinations(range(n), 2))).T
+        i, j = _combinations(n, 2)
         delta = P[j] - P[i]
         dist = np.linalg.norm(delta, axis=1)
         ok = (dist > 1e-12 * L) & (dist <= 2.0 * L)
@@ -90,7 +99,7 @@ def hanging_point(ends_m, cable_length_m: float, load_direction=(0.0, 0.0, 1.0))
         x = 0.5 * (P[i] + P[j]) - rho[:, None] * w / np.where(ok, wn, 1.0)[:, None]
         cands.append(x[ok])
     if n >= 3:
-        i, j, k = np.array(list(itertools.combinations(range(n), 3))).T
+        i, j, k = _combinations(n, 3)
         a, b = P[i] - P[k], P[j] - P[k]
         axb = cross3(a, b)
         nn = np.einsum("ij,ij->i", axb, axb)
