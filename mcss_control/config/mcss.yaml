@@ -99,7 +99,7 @@
 /**/fake_rig:
   ros__parameters:
     seed: 1                       # sensor noise
-    physics_rate_hz: 100.0        # emulator step rate (the physics step costs ~2 ms of Python)
+    physics_rate_hz: 100.0        # emulator step rate (~2 ms of Python a step in motion, ~0 at rest)
     servo_natural_frequency_radps: 4.0  # a softer servo filters command timing jitter of the Python graph;
     card_max_accel_radps2: 1.0          # at 8 rad/s single-sample tension spikes below T_min were measured
     obstacle_clock: motion        # "motion": moving obstacles start when the object first moves 5 mm

@@ -463,6 +463,9 @@ class Supervisor:
         t = float(t_s)
         gap = None if self._last_eval_s is None else t - self._last_eval_s
         self._last_eval_s = t
+        if gap is not None and self.armed(t) and not self.armed(t - gap):  # the start-up storm is over:
+            for stream in self._tension + self._joints + [self._object, self._obstacles, self._setpoints]:
+                stream.max_gap_s = 0.0  # the gaps reported are those of the armed graph
         faults, checks, min_clear = self._faults_now(t)
         if gap is not None:
             self.worst_evaluation_gap_s = max(self.worst_evaluation_gap_s, gap)
