@@ -26,5 +26,6 @@ setup(
         'object_tracker = mcss_drivers.nodes.object_tracker:main',
         'obstacle_tracker = mcss_drivers.nodes.obstacle_tracker:main',
         'fake_rig = mcss_drivers.fake.process:main',
+        'drivers = mcss_drivers.nodes.container:main',
     ]},
 )

@@ -188,7 +188,9 @@ def bringup_signature(params_file, n_robots, fake=True, namespace="mcss"):
         for exe, target in scripts.items():
             module_to_exe[target.split(":")[0]] = (pkg, exe)
     out = []
-    for spec in graph_processes(Path(params_file), n_robots, fake=fake, namespace=namespace, python="python"):
+    # the launch file starts one process per driver: `mcss bringup --separate-drivers`
+    for spec in graph_processes(Path(params_file), n_robots, fake=fake, namespace=namespace, python="python",
+                                shared_drivers=False):
         argv = list(spec.argv)
         assert argv[1] == "-m"
         pkg, exe = module_to_exe[argv[2]]

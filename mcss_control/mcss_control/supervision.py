@@ -373,6 +373,13 @@ class Supervisor:
                 faults[name] = why
         checks: List[Check] = []
         lo, hi = self.rig.tension_limits_n
+        still: Dict[float, bool] = {}  # joints_still_since per window start, once per evaluation (the
+        # cables' readings arrive in one aggregate message, so their windows start at the same time)
+
+        def still_since(t0: float) -> bool:
+            if t0 not in still:
+                still[t0] = self.joints_still_since(t0)
+            return still[t0]
         for k in range(n):
             name = f"robot_{k + 1}"
             if stale(self._tension[k]):
@@ -388,7 +395,7 @@ class Supervisor:
                     faults[f"tension_stuck:{name}"] = f"{v:.3f} N unchanged for {p.stuck_window} readings"
                     bad = True
                 if len(hist) >= p.noise_window and not self.motion_active \
-                        and self.joints_still_since(self._tension_times[k][-p.noise_window]):  # at rest only
+                        and still_since(self._tension_times[k][-p.noise_window]):  # at rest only
                     d = np.diff(np.asarray(hist[-p.noise_window:]))
                     d = d[d != 0.0]  # the aggregate can repeat a reading: not a change
                     spread = 1.4826 * float(np.median(np.abs(d - np.median(d)))) if d.size >= 3 else 0.0

@@ -29,8 +29,10 @@ from .params import ParamSpec
 __all__ = ["MISSED_PERIODS", "JITTER_S", "STREAM_RATE_PARAMS", "StreamWindows", "stale_after_s"]
 
 MISSED_PERIODS = 3
-#: s; worst extra inter-arrival gap under the stress load (test/test_system_stress.py), rounded up
-JITTER_S = 0.2
+#: s; the largest extra inter-arrival gap seen at the supervisor, rounded up with margin: 0.27 s (a 0.29 s
+#: gap of the tension aggregate during an SDBO plan, no extra load; mcss bench graph-cpu, 2026-12-21), and
+#: under the two busy processes of test/test_system_stress.py the gaps stayed below 0.1 s once armed
+JITTER_S = 0.4
 
 STREAM_RATE_PARAMS: Tuple[ParamSpec, ...] = (
     ParamSpec("joint_state_rate_hz", "float", 20.0, "Hz; JOINT_STATE stream of every motion card", 1.0, 1000.0),

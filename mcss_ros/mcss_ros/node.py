@@ -41,7 +41,7 @@ from mcss_core.graph import ParamsError, load_params
 from mcss_core.params import ParameterError, ParamSpec, load_graph_scenario, specs_by_name
 
 __all__ = ["StartupError", "declare_specs", "load_world", "run_node", "guarded", "wants_help",
-           "params_file_defaults", "overrides_from", "help_text", "UdpReceiver", "Ticker", "BACKGROUND_NICE",
+           "params_file_defaults", "overrides_from", "help_text", "UdpReceiver", "UdpMux", "Ticker", "BACKGROUND_NICE",
            "lower_priority", "BackgroundWorker"]
 
 
@@ -201,16 +201,18 @@ def run_node(node_name: str, factory: Callable[..., Any], specs: Sequence[ParamS
     except Exception as exc:  # rcl refuses the arguments (e.g. a malformed --ros-args tail)
         print(f"{node_name}: cannot start: {str(exc).splitlines()[0]}", file=sys.stderr, flush=True)
         return 2
-    node = None
+    nodes: List[Any] = []
     executor = None
     try:
         try:
-            node = factory(overrides)
+            made = factory(overrides)  # one node, or a list of them sharing this process's executor
+            nodes = list(made) if isinstance(made, (list, tuple)) else [made]
         except ParameterError as exc:
             print(f"{node_name}: {exc}", file=sys.stderr, flush=True)
             return 2
         executor = MultiThreadedExecutor(num_threads=4) if multithreaded else SingleThreadedExecutor()
-        executor.add_node(node)
+        for node in nodes:
+            executor.add_node(node)
         try:
             while not stop.requested:
                 executor.spin_once(timeout_sec=SPIN_SLICE_S)
@@ -218,13 +220,14 @@ def run_node(node_name: str, factory: Callable[..., Any], specs: Sequence[ParamS
             pass
         return 0
     finally:
-        if node is not None:
-            try:
+        try:
+            for node in nodes:
                 if hasattr(node, "close"):
                     node.close()
-            finally:
-                if executor is not None:
-                    executor.shutdown(timeout_sec=2.0)
+        finally:
+            if executor is not None:
+                executor.shutdown(timeout_sec=2.0)
+            for node in nodes:
                 node.destroy_node()
         rclpy.try_shutdown()
 
@@ -304,6 +307,79 @@ class UdpReceiver:
             self._wake_w.send(b"x")
         except OSError:
             pass
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout=2.0)
+        self._wake_r.close()
+        self._wake_w.close()
+
+
+class UdpMux:
+    """One daemon thread serving several UDP endpoints (the drivers of one process, see
+    ``mcss_drivers.nodes.container``): one ``select`` over all of them, each ready endpoint's batch to its
+    handler, each endpoint's housekeeping when due (as :class:`UdpReceiver`, whose contract it keeps). The
+    fake rig (like a rig's devices on one clock) sends the frames that fall due together in one burst, so
+    one wake-up here serves several devices where a thread per device would wake once each."""
+
+    def __init__(self, *, name: str, on_error: Callable[[BaseException], None], batch: int = 64):
+        self._entries: List[list] = []  # [endpoint, handler, housekeeping, next_s]
+        self._on_error = on_error
+        self._batch = batch
+        self._lock = threading.Lock()
+        self._wake_r, self._wake_w = socket.socketpair()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name=name, daemon=True)
+        self._started = False
+
+    def add(self, endpoint, handler: Callable, housekeeping: Optional[Callable[[float], float]] = None) -> None:
+        with self._lock:
+            self._entries.append([endpoint, handler, housekeeping, time.monotonic() if housekeeping else None])
+        self._poke()
+        if not self._started:
+            self._started = True
+            self._thread.start()
+
+    def _poke(self) -> None:
+        try:
+            self._wake_w.send(b"x")
+        except OSError:
+            pass
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            with self._lock:
+                entries = list(self._entries)
+            due = [e[3] for e in entries if e[3] is not None]
+            timeout = 1.0 if not due else min(1.0, max(0.0, min(due) - time.monotonic()))
+            try:
+                ready, _, _ = select.select([e[0] for e in entries] + [self._wake_r], [], [], timeout)
+            except (OSError, ValueError):  # an endpoint was closed under us
+                return
+            if self._stop.is_set():
+                return
+            if self._wake_r in ready:
+                try:
+                    self._wake_r.recv(64)
+                except OSError:
+                    pass
+            now = time.monotonic()
+            for e in entries:
+                try:
+                    if e[0] in ready:
+                        got = e[0].recv_many(self._batch)
+                        if got:
+                            e[1](got, now)
+                    if e[2] is not None and (e[0] in ready or time.monotonic() >= e[3]):
+                        e[3] = float(e[2](time.monotonic()))
+                except Exception as exc:  # noqa: BLE001 - logged, never fatal
+                    if self._stop.is_set():
+                        return
+                    self._on_error(exc)
+                    if e[2] is not None:
+                        e[3] = time.monotonic() + 0.1
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._poke()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=2.0)
         self._wake_r.close()

@@ -82,6 +82,8 @@ def children(pid: int) -> Dict[int, str]:
         name = mod.split(".")[-1]
         if name == "process" and "fake" in mod:
             name = "fake_rig"
+        if name == "container":
+            name = "drivers"
         if name == "cli" and "record" in cmd:
             name = "record"
         ns = next((c.split(":=", 1)[1] for c in cmd if c.startswith("__ns:=")), "")

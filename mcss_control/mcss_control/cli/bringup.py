@@ -46,9 +46,12 @@ def find_params_file() -> Path:
 
 
 def graph_processes(params_file: Path, n_robots: int, *, fake: bool = True, namespace: str = "mcss",
-                    python: str = sys.executable, fake_rig_log: Optional[Path] = None) -> List[ProcessSpec]:
+                    python: str = sys.executable, fake_rig_log: Optional[Path] = None,
+                    shared_drivers: bool = True) -> List[ProcessSpec]:
     """The processes of one graph, every one reading ``params_file`` (with the command line's overrides
-    already merged in: :func:`mcss_core.graph.effective_params`)."""
+    already merged in: :func:`mcss_core.graph.effective_params`). ``shared_drivers``: the driver nodes
+    in one process (``mcss_drivers.nodes.container``, one executor and one UDP thread; issue 15), else
+    one process per driver."""
     ns = "/" + namespace.strip("/")
 
     def node(name: str, module: str, node_ns: str, extra: Sequence[str] = ()) -> ProcessSpec:
@@ -63,14 +66,18 @@ def graph_processes(params_file: Path, n_robots: int, *, fake: bool = True, name
         if fake_rig_log is not None:
             argv += ["--log", str(fake_rig_log)]
         procs.append(ProcessSpec("fake_rig", tuple(argv)))
-    for k in range(1, n_robots + 1):
+    if shared_drivers:
+        procs.append(ProcessSpec("drivers", (python, "-m", "mcss_drivers.nodes.container", "--namespace", ns,
+                                             "--ros-args", "--params-file", str(params_file)),
+                                 ready_marker=r"ready: \d+ driver nodes in one process"))
+    for k in range(1, 0 if shared_drivers else n_robots + 1):
         procs.append(node(f"robot_{k}/motion_card_driver", "mcss_drivers.nodes.motion_card_driver", f"{ns}/robot_{k}",
                           [f"robot_index:={k}"]))
         procs.append(node(f"robot_{k}/tension_sensor_driver", "mcss_drivers.nodes.tension_sensor_driver",
                           f"{ns}/robot_{k}", [f"robot_index:={k}"]))
-    for name, module in (("object_tracker", "mcss_drivers.nodes.object_tracker"),
-                         ("obstacle_tracker", "mcss_drivers.nodes.obstacle_tracker"),
-                         ("global_planner", "mcss_planning.nodes.global_planner"),
+    trackers = () if shared_drivers else (("object_tracker", "mcss_drivers.nodes.object_tracker"),
+                                          ("obstacle_tracker", "mcss_drivers.nodes.obstacle_tracker"))
+    for name, module in trackers + (("global_planner", "mcss_planning.nodes.global_planner"),
                          ("local_planner", "mcss_planning.nodes.local_planner"),
                          ("coordinator", "mcss_control.nodes.coordinator"),
                          ("supervisor", "mcss_control.nodes.supervisor"),

@@ -39,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--param", "-p", action="append", default=[], metavar="NAME:=VALUE",
                    help="override a parameter of every node (repeatable)")
     b.add_argument("--exit-on-failure", action="store_true", help="stop everything when one process dies")
+    b.add_argument("--separate-drivers", action="store_true",
+                   help="one process per driver node (default: all driver nodes in one process, `drivers`)")
     b.set_defaults(handler=run_bringup)
 
     g = sub.add_parser("goal", help="send a MoveObject goal and print feedback and the result",
@@ -99,7 +101,8 @@ def run_bringup(args: argparse.Namespace) -> int:
     log_dir = args.log_dir or Path(".ros") / "mcss" / time.strftime("%Y%m%d-%H%M%S")
     effective = write_params(params, Path(log_dir) / "params.yaml")
     specs = graph_processes(effective, rig.n_robots, fake=args.fake, namespace=args.namespace,
-                            fake_rig_log=args.truth_log if args.fake else None)
+                            fake_rig_log=args.truth_log if args.fake else None,
+                            shared_drivers=not args.separate_drivers)
     if args.record is not None:
         specs.append(ProcessSpec("record", (sys.executable, "-m", "mcss_control.cli", "record", str(args.record),
                                             "--namespace", args.namespace)))

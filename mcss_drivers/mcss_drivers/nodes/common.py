@@ -38,9 +38,10 @@ class DriverNodeBase:
 
     NODE_NAME = ""
 
-    def setup_common(self) -> None:
+    def setup_common(self, mux=None) -> None:
         from mcss_core.graph import UdpPorts
 
+        self._mux = mux
         self.params = check_params(self.NODE_NAME, declare_specs(self, NODE_PARAMS[self.NODE_NAME]))
         self.scenario = load_graph_scenario(self.params["scenario"], self.params["rig"])
         self.rig = self.scenario.rig
@@ -101,7 +102,12 @@ class DriverNodeBase:
             pass
 
     def receive_on(self, endpoint, handler, housekeeping=None) -> None:
-        """Start a :class:`UdpReceiver` on ``endpoint`` (with the node's periodic ``housekeeping``)."""
+        """Serve ``endpoint`` (with the node's periodic ``housekeeping``): in the process's shared
+        :class:`UdpMux` when the node was built with one (the drivers container), else in a
+        :class:`UdpReceiver` thread of its own."""
+        if self._mux is not None:
+            self._mux.add(endpoint, handler, housekeeping)
+            return
         self._threads.append(UdpReceiver(endpoint, handler, name=f"{self.NODE_NAME}-udp",
                                          on_error=self._thread_error, housekeeping=housekeeping).start())
 

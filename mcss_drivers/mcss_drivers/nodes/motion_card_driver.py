@@ -35,9 +35,9 @@ LINK_PERIOD_S = 0.25  # motion_link at 4 Hz
 class MotionCardDriverNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=()):
-        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common()
+    def __init__(self, overrides=(), mux=None, **node_kwargs):
+        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides), **node_kwargs)
+        self.setup_common(mux)
         p = self.params
         k = self.setup_robot()
         key = motion_card_key(p["motion_card_key_file"], os.environ)  # required: no default key

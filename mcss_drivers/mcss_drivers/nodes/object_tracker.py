@@ -21,9 +21,9 @@ NODE_NAME = "object_tracker"
 class ObjectTrackerNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=()):
-        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common()
+    def __init__(self, overrides=(), mux=None, **node_kwargs):
+        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides), **node_kwargs)
+        self.setup_common(mux)
         self.core = ObjectTrackerCore()
         self.ep = self.bind(self.ports.object_tracker())
         self.pub = self.create_publisher(ObjectState, "object_state", qos("object_state"))

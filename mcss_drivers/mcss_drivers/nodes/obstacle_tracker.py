@@ -25,9 +25,9 @@ _ZERO = (0.0, 0.0, 0.0)
 class ObstacleTrackerNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=()):
-        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common()
+    def __init__(self, overrides=(), mux=None, **node_kwargs):
+        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides), **node_kwargs)
+        self.setup_common(mux)
         p = self.params
         self.core = ObstacleTrackerCore([d.id for d in self.scenario.dynamic_obstacles])
         self.statics = static_obstacle_entries(self.scenario)

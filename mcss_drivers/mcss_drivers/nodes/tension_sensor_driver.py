@@ -41,9 +41,9 @@ def _join(ns: str, name: str) -> str:
 class TensionSensorDriverNode(DriverNodeBase, Node):
     NODE_NAME = NODE_NAME
 
-    def __init__(self, overrides=()):
-        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides))
-        self.setup_common()
+    def __init__(self, overrides=(), mux=None, **node_kwargs):
+        Node.__init__(self, NODE_NAME, parameter_overrides=list(overrides), **node_kwargs)
+        self.setup_common(mux)
         p = self.params
         k = self.setup_robot()
         self.limits_n = tuple(self.rig.tension_limits_n)
