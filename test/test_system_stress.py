@@ -103,4 +103,11 @@ def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_
               f"injection")
         assert seen - t_inject < 1.5
         assert _own_load_faults(client.status_log[n_log:]) == ["tension_stale:robot_2"]
+        # `mcss reset` from the command line: refused while the sensor is silent, done once it is back
+        reset = [sys.executable, "-m", "mcss_control.cli", "reset"]
+        r = subprocess.run(reset, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 1 and "tension_stale:robot_2" in r.stdout, r.stdout + r.stderr
         assert g.set_faults()["ok"]
+        time.sleep(1.5)
+        r = subprocess.run(reset, capture_output=True, text=True, timeout=60)
+        assert r.returncode == 0 and r.stdout.startswith("reset: ok"), r.stdout + r.stderr

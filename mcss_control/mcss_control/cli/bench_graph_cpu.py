@@ -4,7 +4,8 @@ Brings the graph up with ``mcss bringup`` (its own ROS domain if none is set, lo
 free UDP port plan), waits ``--settle`` seconds after every process reported ready, then samples every
 process's CPU time from /proc once a second: ``--idle`` seconds with nothing to do, then a fixed list of
 goals sent one after the other with ``mcss goal`` (the rig's start and goal of the scenario, twice, unless
-``--goal`` is given). Prints per process the CPU in % of one core (idle mean; goals mean and worst 1-s
+``--goal`` is given; after a goal that failed, ``mcss reset``, so a fault of the motion does not refuse the
+rest). Prints per process the CPU in % of one core (idle mean; goals mean and worst 1-s
 window), the totals of the nodes a lab runs (everything but the fake rig; ``bringup`` itself counted) and
 of the fake rig, the whole graph's mean and worst 1-s window during the goals, the fake rig's slip behind
 real time (its final statistics) and the budget of issue 15 with PASS/FAIL per line. The ``mcss goal``
@@ -238,6 +239,10 @@ def run(args: argparse.Namespace) -> int:
             doc = json.loads(line) if line else {"error": (r.stderr or r.stdout).strip().splitlines()[-1:]}
             doc.update(goal=list(g), exit=r.returncode, wall_s=time.monotonic() - t)
             results.append(doc)
+            if r.returncode != 0:  # another fault latched (the motion's, not the load's): reset and go on
+                rr = subprocess.run([sys.executable, "-m", "mcss_control.cli", "reset"], env=env, capture_output=True,
+                                    text=True, timeout=60.0)
+                doc["reset"] = (rr.stdout or rr.stderr).strip()
             print(f"graph-cpu: goal {g}: exit {r.returncode}, {doc.get('error_name', '')} {doc.get('error_msg', '')}"
                   f" ({doc['wall_s']:.1f} s)", flush=True)
         sampler.phase = "done"

@@ -58,6 +58,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--json", action="store_true", help="print the result as one JSON line")
     g.set_defaults(handler=lambda a: _ros_tool("goal", a))
 
+    for service, help_ in (("reset", "clear the supervisor's latched faults (refused while a check still fails)"),
+                           ("stop", "hold the object where it is (the supervisor's stop; reset to go on)")):
+        t = sub.add_parser(service, help=help_, description=help_ + ". Exit 0: done; 1: refused; 2: no supervisor.")
+        t.add_argument("--namespace", default="mcss")
+        t.set_defaults(handler=lambda a, s=service: _ros_tool("trigger", argparse.Namespace(**vars(a), service=s)))
+
     e = sub.add_parser("echo", help="print a topic of the graph (tensions, system_status, ...)")
     e.add_argument("topic", help="tensions | expected_tensions | object_state | object_setpoint | system_status "
                                  "| obstacles | robot_<k>/joint_states | robot_<k>/cable_tension | "

@@ -99,6 +99,30 @@ def echo(args) -> int:
     return 0
 
 
+def trigger(args) -> int:
+    """``mcss reset`` / ``mcss stop``: call the supervisor's std_srvs/Trigger service; print its answer.
+    Exit 0 when it succeeded, 1 when it refused (the message says why), 2 when there is no supervisor."""
+    from std_srvs.srv import Trigger
+
+    node = _node(f"mcss_{args.service}", args.namespace)
+    try:
+        client = node.create_client(Trigger, args.service)
+        if not client.wait_for_service(timeout_sec=10.0):
+            print(f"mcss {args.service}: error: no {args.service} service in /{args.namespace.strip('/')} "
+                  f"(is `mcss bringup` running?)", file=sys.stderr)
+            return 2
+        fut = client.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
+        res = fut.result()
+        if res is None:
+            print(f"mcss {args.service}: error: no answer in 10 s", file=sys.stderr)
+            return 2
+        print(f"{args.service}: {'ok' if res.success else 'refused'}: {res.message}", flush=True)
+        return 0 if res.success else 1
+    finally:
+        _close(node)
+
+
 def goal(args) -> int:
     from mcss_msgs.action import MoveObject
 
