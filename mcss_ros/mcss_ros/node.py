@@ -15,11 +15,15 @@ returns the checked values. Two rcl quirks are straightened out for every node t
 * rcl files ``-p name:=value`` under ``/**``, so a node-specific section would beat it. Here a ``-p``
   on the command line always wins (its value read as YAML, as rcl reads it).
 
-CPU. An rclpy executor wake-up (timer or subscription) costs about 1 ms of Python here, so a socket
-polled by a timer would cost a node several per cent of a core before any work: a node waits on its
-socket in a :class:`UdpReceiver` thread (``select``; it wakes only when a datagram arrives) and
-publishes from there (rclpy publishers are thread-safe); periodic work at tens of Hz runs in a
-:class:`Ticker` thread.
+CPU. An rclpy executor wake-up (timer or subscription) costs about 1 ms of Python here (a process
+wake-up on this VM alone about 100 us, a thread hand-off 230 us), so a socket polled by a timer would
+cost a node several per cent of a core before any work: a node waits on its socket in a
+:class:`UdpReceiver` thread (``select``; it wakes only when a datagram arrives; several sockets of one
+process share a :class:`UdpMux`), publishes from there (rclpy publishers are thread-safe) and does its
+periodic work there too (``housekeeping``); periodic work at tens of Hz runs in a :class:`Ticker`
+thread, paused while there is nothing to do; streams needed only at a tick are
+:class:`mcss_ros.inbox.Inbox` es; heavy solves run below everything else (:func:`lower_priority`,
+:class:`BackgroundWorker`).
 
 Stopping. SIGINT/SIGTERM are handled by :class:`mcss_core.process.StopRequest`, not by rclpy's
 handler: the executor spins in slices of SPIN_SLICE_S (1 s: each empty slice is a wake-up, 10 a second
