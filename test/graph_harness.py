@@ -22,32 +22,7 @@ import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import MultiThreadedExecutor
 
-from mcss_core.graph import UdpPorts
-
-
-def free_udp_base(n_robots: int = 5) -> int:
-    """A base port whose whole plan (mcss_core.graph.UdpPorts) binds on 127.0.0.1 right now."""
-    rng = random.SystemRandom()
-    for _ in range(50):
-        base = rng.randrange(20000, 40000, 10)
-        p = UdpPorts(base)
-        ports = [p.motion_card(k) for k in range(1, n_robots + 1)] + \
-                [p.motion_card_driver(k) for k in range(1, n_robots + 1)] + \
-                [p.tension_sensor_driver(k) for k in range(1, n_robots + 1)] + \
-                [p.object_tracker(), p.obstacle_tracker(), p.sensor_source(), p.fault_control()]
-        socks = []
-        try:
-            for port in ports:
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", port))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    raise RuntimeError("no free UDP port plan on 127.0.0.1")
+from mcss_core.graph import UdpPorts, free_udp_base
 
 
 class RunningGraph:

@@ -15,7 +15,7 @@ from typing import Any, Dict, Mapping, Tuple, Union
 
 from . import validation
 
-__all__ = ["QosSpec", "TOPICS", "topic_entry", "topic_qos", "robot_ns", "UdpPorts", "DEFAULT_NAMESPACE",
+__all__ = ["QosSpec", "TOPICS", "topic_entry", "topic_qos", "robot_ns", "UdpPorts", "free_udp_base", "DEFAULT_NAMESPACE",
            "DEFAULT_UDP_BASE_PORT", "load_params", "node_params", "ParamsError", "JOINT_NAMES", "parse_override",
            "effective_params", "write_params"]
 
@@ -115,6 +115,34 @@ class UdpPorts:
 
     def obstacle_tracker(self) -> int:
         return self.base + 301
+
+
+def free_udp_base(n_robots: int = 5, host: str = "127.0.0.1") -> int:
+    """A base port whose whole :class:`UdpPorts` plan (for up to ``n_robots``) binds on ``host`` right now
+    (tests and benchmarks run a graph beside others). Raises RuntimeError after 50 tries."""
+    import random
+    import socket
+
+    rng = random.SystemRandom()
+    for _ in range(50):
+        base = rng.randrange(20000, 40000, 10)
+        p = UdpPorts(base)
+        ports = [f(k) for f in (p.motion_card, p.motion_card_driver, p.tension_sensor_driver)
+                 for k in range(1, n_robots + 1)]
+        ports += [p.object_tracker(), p.obstacle_tracker(), p.sensor_source(), p.fault_control()]
+        socks = []
+        try:
+            for port in ports:
+                sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+                socks.append(sock)
+                sock.bind((host, port))
+            return base
+        except OSError:
+            continue
+        finally:
+            for sock in socks:
+                sock.close()
+    raise RuntimeError(f"no free UDP port plan on {host}")
 
 
 class ParamsError(ValueError):

@@ -20,7 +20,6 @@ import json
 import os
 import random
 import signal
-import socket
 import subprocess
 import sys
 import tempfile
@@ -131,30 +130,6 @@ class Sampler:
 
 
 # --------------------------------------------------------------------------------------------------
-def _free_udp_base() -> int:
-    from mcss_core.graph import UdpPorts
-
-    rng = random.SystemRandom()
-    for _ in range(50):
-        base = rng.randrange(20000, 40000, 10)
-        p = UdpPorts(base)
-        ports = [f(k) for f in (p.motion_card, p.motion_card_driver, p.tension_sensor_driver) for k in range(1, 6)]
-        ports += [p.object_tracker(), p.obstacle_tracker(), p.sensor_source(), p.fault_control()]
-        socks = []
-        try:
-            for port in ports:
-                s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-                socks.append(s)
-                s.bind(("127.0.0.1", port))
-            return base
-        except OSError:
-            continue
-        finally:
-            for s in socks:
-                s.close()
-    raise RuntimeError("no free UDP port plan on 127.0.0.1")
-
-
 def summarise(windows: Sequence[Tuple[float, str, Dict[str, float]]]) -> Dict[str, object]:
     """Per process and total figures of the idle and goals phases (pure; tested without ROS)."""
     names = sorted({n for _, _, row in windows for n in row})
@@ -189,6 +164,7 @@ def budget_lines(s: Dict[str, object]) -> List[Tuple[str, float, float, bool]]:
 
 def run(args: argparse.Namespace) -> int:
     from mcss_core.config import load_scenario
+    from mcss_core.graph import free_udp_base
 
     scenario = args.scenario or RIG_SCENARIO[args.rig]
     sc = load_scenario(scenario)
@@ -202,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
     work.mkdir(parents=True, exist_ok=True)
     truth = work / "truth.jsonl"
     cmd = [sys.executable, "-m", "mcss_control.cli", "bringup", "--scenario", scenario, "--rig", args.rig,
-           "--udp-base-port", str(_free_udp_base()), "--log-dir", str(work / "logs"), "--truth-log", str(truth)]
+           "--udp-base-port", str(free_udp_base()), "--log-dir", str(work / "logs"), "--truth-log", str(truth)]
     for p in args.param:
         cmd += ["--param", p]
     cmd += list(args.bringup_arg)
