@@ -20,7 +20,7 @@ from typing import List, Optional
 
 import rclpy
 from rclpy.action import ActionClient
-from rclpy.executors import MultiThreadedExecutor
+from rclpy.executors import SingleThreadedExecutor
 
 from mcss_core.graph import UdpPorts, free_udp_base
 
@@ -143,7 +143,11 @@ class GraphClient:
         self.move = ActionClient(self.node, MoveObject, "move_object")
         self.plan = ActionClient(self.node, PlanPath, "plan_path")
         self.solve_client = self.node.create_client(SolveConfiguration, "solve_configuration")
-        self.executor = MultiThreadedExecutor(num_threads=2)
+        # one executor thread, and every action request sent from it (:meth:`in_executor`): rclpy's
+        # ActionClient registers a request after sending it, unlocked, so a response taken by another
+        # thread in between is dropped ("Ignoring unexpected goal response"); under load a goal then
+        # waited 20 s for an acceptance that had come
+        self.executor = SingleThreadedExecutor()
         self.executor.add_node(self.node)
         self._thread = threading.Thread(target=self.executor.spin, daemon=True)
         self._thread.start()
@@ -166,6 +170,20 @@ class GraphClient:
         assert client.wait_for_service(timeout_sec=timeout_s), f"service {name} not found"
         return self._wait(client.call_async(Trigger.Request()), timeout_s)
 
+    def in_executor(self, fn, timeout_s: float = 20.0):
+        """``fn()`` run in the executor's thread (for the action requests, see __init__); its result."""
+        return self._wait(self.executor.create_task(fn), timeout_s)
+
+    def send_goal(self, client, goal, timeout_s: float = 20.0, **kw):
+        """The goal handle of ``goal`` sent on action ``client`` (race-free, see __init__)."""
+        return self._wait(self.in_executor(lambda: client.send_goal_async(goal, **kw)), timeout_s)
+
+    def result_of(self, handle, timeout_s: float):
+        return self._wait(self.in_executor(handle.get_result_async), timeout_s).result
+
+    def cancel(self, handle) -> None:
+        self.in_executor(handle.cancel_goal_async)
+
     @staticmethod
     def _wait(fut, timeout_s: float):
         deadline = time.monotonic() + timeout_s
@@ -182,10 +200,10 @@ class GraphClient:
         g.planner_id = planner
         feedback = []
         self.last_feedback = feedback  # filled while the goal runs (another thread may watch it)
-        handle = self._wait(self.move.send_goal_async(g, feedback_callback=lambda f: feedback.append(f.feedback)), 20.0)
+        handle = self.send_goal(self.move, g, feedback_callback=lambda f: feedback.append(f.feedback))
         assert handle.accepted
         t0 = time.monotonic()
-        fut = handle.get_result_async()
+        fut = self.in_executor(handle.get_result_async)
         if cancel_after_s is not None:  # seconds after the motion started (first "executing" feedback)
             t_exec = None
             while not fut.done() and (t_exec is None or time.monotonic() - t_exec < cancel_after_s):
@@ -194,16 +212,16 @@ class GraphClient:
                 if time.monotonic() - t0 > timeout_s:
                     raise TimeoutError("the motion never started")
                 time.sleep(0.05)
-            handle.cancel_goal_async()
+            self.cancel(handle)
         return self._wait(fut, timeout_s).result, feedback
 
     def plan_path(self, start, goal, planner: str = "sdbo", seed: int = 1, execute: bool = False, timeout_s: float = 120.0):
         assert self.plan.wait_for_server(timeout_sec=20.0), "plan_path server not found"
         g = self.PlanPath.Goal()
         g.start, g.goal, g.planner_id, g.seed, g.execute = self.cv.point(start), self.cv.point(goal), planner, seed, execute
-        handle = self._wait(self.plan.send_goal_async(g), 20.0)
+        handle = self.send_goal(self.plan, g)
         assert handle.accepted
-        return self._wait(handle.get_result_async(), timeout_s).result
+        return self.result_of(handle, timeout_s)
 
     def solve(self, position, acceleration=(0.0, 0.0, 0.0)):
         assert self.solve_client.wait_for_service(timeout_sec=20.0), "solve_configuration not found"

@@ -67,15 +67,15 @@ def test_bad_goals_are_refused_and_the_mission_keeps_serving(graph):
     g1 = client.MoveObject.Goal()
     g1.goal = client.cv.point(SC.goal_m)
     fb = []
-    handle = client._wait(client.move.send_goal_async(g1, feedback_callback=lambda f: fb.append(f.feedback)), 20.0)
+    handle = client.send_goal(client.move, g1, feedback_callback=lambda f: fb.append(f.feedback))
     assert handle.accepted
     deadline = time.monotonic() + 30.0
     while not any(f.phase == "planning" for f in fb) and time.monotonic() < deadline:
         time.sleep(0.05)
     res, _ = client.move_object(SC.goal_m, timeout_s=30)
     assert res.error_code == int(ErrorCode.BUSY), res.error_msg
-    handle.cancel_goal_async()
-    first = client._wait(handle.get_result_async(), 60.0).result
+    client.cancel(handle)
+    first = client.result_of(handle, 60.0)
     assert first.error_code == int(ErrorCode.CANCELED), first.error_msg
 
 

@@ -154,6 +154,14 @@ class _Stream:
         return f"no {what} for {t - self.last_s:.2f} s (window {self.window_s:.2f} s)"
 
 
+def _median(values) -> float:
+    """numpy.median of a short 1-D array, bit for bit (the mean of the two middle values for an even
+    count), without its per-call overhead (it was a quarter of the supervisor's tick)."""
+    v = sorted(float(x) for x in values)
+    n = len(v)
+    return v[n // 2] if n % 2 else (v[n // 2 - 1] + v[n // 2]) / 2.0
+
+
 class Supervisor:
     """Stateful supervisor (see the module docstring). Feed it with the ``update_*`` methods, call
     :meth:`evaluate` at its rate."""
@@ -224,7 +232,13 @@ class Supervisor:
         q = val.vector3(np.asarray(joints_rad, dtype=float).reshape(-1), f"joint_states of robot_{k + 1}")
         self._joints[k].arrived(t_s)
         self._q[k] = q
-        self._joint_history[k].append((float(t_s), q.copy()))
+        hist = self._joint_history[k]
+        if hist and float(t_s) < hist[-1][0]:  # out of order (never from the node, which feeds in arrival
+            items = sorted(list(hist) + [(float(t_s), q.copy())], key=lambda e: e[0])  # order): keep it sorted
+            hist.clear()
+            hist.extend(items[-hist.maxlen:])
+        else:
+            hist.append((float(t_s), q.copy()))
 
     def update_link(self, k: int, t_s: float, loss_fraction: float, delay_s: float) -> None:
         """Robot k's (0-based) motion-card LinkStatus; NaN = not measured yet (no verdict)."""
@@ -279,14 +293,20 @@ class Supervisor:
         """Every robot's measured joints stayed within ``rest_joint_tolerance_rad`` from the last joint
         state at or before ``t0_s`` until now (False without joint states covering t0_s)."""
         tol = self.params.rest_joint_tolerance_rad
-        for hist in self._joint_history:
-            qs = [q for (t, q) in hist if t >= t0_s]
-            before = [q for (t, q) in hist if t < t0_s]
-            if not before:
+        for hist in self._joint_history:  # time-ordered (update_joints keeps it so): scan back to t0 only
+            qs = []
+            before = None
+            for t, q in reversed(hist):
+                if t >= t0_s:
+                    qs.append(q)
+                else:
+                    before = q
+                    break
+            if before is None:
                 return False
-            qs.append(before[-1])
+            qs.append(before)
             Q = np.asarray(qs)
-            if float(np.max(np.ptp(Q, axis=0))) > tol:
+            if float(np.max(Q.max(axis=0) - Q.min(axis=0))) > tol:
                 return False
         return True
 
@@ -398,7 +418,7 @@ class Supervisor:
                         and still_since(self._tension_times[k][-p.noise_window]):  # at rest only
                     d = np.diff(np.asarray(hist[-p.noise_window:]))
                     d = d[d != 0.0]  # the aggregate can repeat a reading: not a change
-                    spread = 1.4826 * float(np.median(np.abs(d - np.median(d)))) if d.size >= 3 else 0.0
+                    spread = 1.4826 * _median(np.abs(d - _median(d))) if d.size >= 3 else 0.0
                     if spread > p.noise_limit_n:
                         faults[f"tension_noisy:{name}"] = f"reading-to-reading spread {spread:.2f} N"
                         bad = True

@@ -382,6 +382,9 @@ class UdpMux:
                         e[3] = time.monotonic() + 0.1
 
     def stop(self) -> None:
+        """Stop the thread and wait for it (idempotent)."""
+        if self._stop.is_set():
+            return
         self._stop.set()
         self._poke()
         if self._thread.is_alive() and threading.current_thread() is not self._thread:

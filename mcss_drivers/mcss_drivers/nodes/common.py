@@ -129,7 +129,10 @@ class DriverNodeBase:
         return ep
 
     def close(self) -> None:
-        """Stop the threads, then close the sockets (called before destroy_node)."""
+        """Stop the threads (the shared UdpMux too: the first node of a container to close stops it, so
+        no endpoint is closed under its select), then close the sockets (called before destroy_node)."""
+        if getattr(self, "_mux", None) is not None:
+            self._mux.stop()
         for t in getattr(self, "_threads", []):
             t.stop()
         for ep in getattr(self, "_endpoints", []):
