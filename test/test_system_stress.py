@@ -57,57 +57,76 @@ def _own_load_faults(status_log):
     return sorted({f for _t, _s, faults in status_log for f in faults if any(k in f for k in OWN_LOAD)})
 
 
+def _reset(client, tries: int = 4) -> str:
+    """Reset the supervisor if it holds; "" when done (or nothing to do), else its last refusal. A fault
+    whose cause persists (a held cable a moving obstacle stopped against, a tension out of its limits at
+    the held configuration: the motion's faults of later issues) is refused every time."""
+    why = ""
+    for _ in range(tries):
+        time.sleep(1.0)
+        if client.status is None or client.status.state_name not in ("FAULT", "HOLDING"):
+            return ""
+        ok = client.trigger("reset")
+        if ok.success:
+            return ""
+        why = ok.message
+    return why
+
+
 @pytest.mark.parametrize("rig", sorted(RIGS))
 def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_path):
     sc = load_scenario(RIGS[rig])
-    other_faults = []
-    with graph_and_client(tmp_path, extra_args=["--scenario", sc.name, "--rig", rig]) as (g, client):
-        targets = [tuple(sc.goal_m), tuple(sc.start_m)]
-        n_goals, reached = 0, 0
-        deadline = time.monotonic() + 600.0
-        while _motion_s(client.status_log) < MIN_MOTION_S:
-            assert time.monotonic() < deadline, f"only {_motion_s(client.status_log):.0f} s of motion in 600 s"
-            res, _ = client.move_object(targets[n_goals % 2], timeout_s=240)
-            n_goals += 1
-            own = _own_load_faults(client.status_log)
-            assert not own, f"goal {n_goals}: the graph faulted from its own load: {own}; {res.error_msg}"
-            if res.error_code == int(ErrorCode.NONE):
-                reached += 1
-                continue
-            other_faults.append(f"goal {n_goals}: {ErrorCode(res.error_code).name}: {res.error_msg}")
-            time.sleep(1.0)
-            if client.status is not None and client.status.state_name in ("FAULT", "HOLDING"):
-                ok = client.trigger("reset")
-                assert ok.success, ok.message
-            # the object is where the fault left it: go on from there to the next target
-        gaps = client.diag_values.get("mcss/supervisor", {})
-        print(f"\n{rig}: {n_goals} goals, {reached} reached, {_motion_s(client.status_log):.0f} s in motion under "
-              f"load; other faults (reset): {other_faults or 'none'}")
-        print(f"{rig}: supervisor {gaps.get('late_evaluations')} late evaluations, worst gap "
-              f"{gaps.get('worst_evaluation_gap_s')} s; largest stream gaps: "
-              + ", ".join(f"{k.split('/', 1)[1]} {v}" for k, v in gaps.items() if k.startswith("max_gap_s/")))
-        # a silent tension sensor under the same load, at rest: named within the fault tests' bound
-        time.sleep(2.0)
-        if client.status is not None and client.status.state_name in ("FAULT", "HOLDING"):
-            assert client.trigger("reset").success
-        n_log = len(client.status_log)
-        assert g.set_faults(tension_silent=True, robots=[1])["ok"]
-        t_inject = time.monotonic()
-        seen = None
-        while seen is None and time.monotonic() < t_inject + 4.0:
-            seen = next((t for t, state, faults in client.status_log[n_log:]
-                         if state == "FAULT" and "tension_stale:robot_2" in faults), None)
-            time.sleep(0.05)
-        assert seen is not None, client.status_log[-3:]
-        print(f"{rig}: tension_silent robot_2 under load: FAULT seen {(seen - t_inject) * 1e3:.0f} ms after the "
-              f"injection")
-        assert seen - t_inject < 1.5
-        assert _own_load_faults(client.status_log[n_log:]) == ["tension_stale:robot_2"]
-        # `mcss reset` from the command line: refused while the sensor is silent, done once it is back
-        reset = [sys.executable, "-m", "mcss_control.cli", "reset"]
-        r = subprocess.run(reset, capture_output=True, text=True, timeout=60)
-        assert r.returncode == 1 and "tension_stale:robot_2" in r.stdout, r.stdout + r.stderr
-        assert g.set_faults()["ok"]
-        time.sleep(1.5)
-        r = subprocess.run(reset, capture_output=True, text=True, timeout=60)
-        assert r.returncode == 0 and r.stdout.startswith("reset: ok"), r.stdout + r.stderr
+    args = ["--scenario", sc.name, "--rig", rig]
+    targets = [tuple(sc.goal_m), tuple(sc.start_m)]
+    other_faults, n_goals, reached, motion_s, bringups = [], 0, 0, 0.0, 0
+    deadline = time.monotonic() + 900.0
+    injected = False
+    while not injected:
+        bringups += 1
+        assert bringups <= 4, f"four graphs stuck in faults of the motion: {other_faults}"
+        with graph_and_client(tmp_path / f"graph{bringups}", extra_args=args) as (g, client):
+            stuck = ""
+            while not stuck and motion_s + _motion_s(client.status_log) < MIN_MOTION_S:
+                assert time.monotonic() < deadline, f"only {motion_s + _motion_s(client.status_log):.0f} s of motion"
+                res, _ = client.move_object(targets[n_goals % 2], timeout_s=240)
+                n_goals += 1
+                own = _own_load_faults(client.status_log)
+                assert not own, f"goal {n_goals}: the graph faulted from its own load: {own}; {res.error_msg}"
+                if res.error_code == int(ErrorCode.NONE):
+                    reached += 1
+                    continue
+                other_faults.append(f"goal {n_goals}: {ErrorCode(res.error_code).name}: {res.error_msg}")
+                stuck = _reset(client)  # the object is where the fault left it: go on from there
+                if stuck:
+                    other_faults.append(f"{stuck}: a new graph")
+            motion_s += _motion_s(client.status_log)
+            gaps = client.diag_values.get("mcss/supervisor", {})
+            print(f"\n{rig} graph {bringups}: {n_goals} goals so far, {reached} reached, {motion_s:.0f} s in motion "
+                  f"under load; supervisor {gaps.get('late_evaluations')} late evaluations, worst gap "
+                  f"{gaps.get('worst_evaluation_gap_s')} s; largest stream gaps: "
+                  + ", ".join(f"{k.split('/', 1)[1]} {v}" for k, v in gaps.items() if k.startswith("max_gap_s/")))
+            if stuck or motion_s < MIN_MOTION_S or _reset(client):
+                continue  # (a graph stuck after the last goal: the injection on a fresh one)
+            # a silent tension sensor under the same load, at rest: named within the fault tests' bound
+            n_log = len(client.status_log)
+            assert g.set_faults(tension_silent=True, robots=[1])["ok"]
+            t_inject = time.monotonic()
+            seen = None
+            while seen is None and time.monotonic() < t_inject + 4.0:
+                seen = next((t for t, state, faults in client.status_log[n_log:]
+                             if state == "FAULT" and "tension_stale:robot_2" in faults), None)
+                time.sleep(0.05)
+            assert seen is not None, client.status_log[-3:]
+            print(f"{rig}: tension_silent robot_2 under load: FAULT seen {(seen - t_inject) * 1e3:.0f} ms after "
+                  f"the injection; other faults (reset): {other_faults or 'none'}")
+            assert seen - t_inject < 1.5
+            assert _own_load_faults(client.status_log[n_log:]) == ["tension_stale:robot_2"]
+            # `mcss reset` from the command line: refused while the sensor is silent, done once it is back
+            reset = [sys.executable, "-m", "mcss_control.cli", "reset"]
+            r = subprocess.run(reset, capture_output=True, text=True, timeout=60)
+            assert r.returncode == 1 and "tension_stale:robot_2" in r.stdout, r.stdout + r.stderr
+            assert g.set_faults()["ok"]
+            time.sleep(1.5)
+            r = subprocess.run(reset, capture_output=True, text=True, timeout=60)
+            assert r.returncode == 0 and r.stdout.startswith("reset: ok"), r.stdout + r.stderr
+            injected = True
