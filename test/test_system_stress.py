@@ -84,7 +84,9 @@ def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_
     while not injected:
         bringups += 1
         assert bringups <= 4, f"four graphs stuck in faults of the motion: {other_faults}"
-        with graph_and_client(tmp_path / f"graph{bringups}", extra_args=args) as (g, client):
+        workdir = tmp_path / f"graph{bringups}"
+        workdir.mkdir()
+        with graph_and_client(workdir, extra_args=args) as (g, client):
             stuck = ""
             while not stuck and motion_s + _motion_s(client.status_log) < MIN_MOTION_S:
                 assert time.monotonic() < deadline, f"only {motion_s + _motion_s(client.status_log):.0f} s of motion"
