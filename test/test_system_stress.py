@@ -5,7 +5,9 @@ machine's two cores (a lab PC also runs RViz, a browser, a recorder). On each ri
 rig runs goals back and forth between the scenario's start and goal until it has spent at least
 MIN_MOTION_S in motion (EXECUTING in system_status). A fault of another kind (the motion problems of a
 later issue: tension limits, clearance, coordination) is recorded, the supervisor is reset and the test
-goes on; a stale stream or a late supervisor fails it at once: those would be the graph faulting from
+goes on; when the reset is refused because the fault's cause persists (a held cable against a moving
+obstacle that stopped there), or three goals in a row failed, it goes on with a fresh graph (at most six),
+counting the motion of every graph. A stale stream or a late supervisor fails it at once: those would be the graph faulting from
 its own load. Then, under the same load and at rest, one tension sensor goes silent and the fault must
 be named within the bound of test_system_faults.py (1.5 s). The largest inter-arrival gap of every
 stream the supervisor saw (its /diagnostics) is printed: the jitter behind mcss_core.freshness.
@@ -83,11 +85,11 @@ def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_
     injected = False
     while not injected:
         bringups += 1
-        assert bringups <= 4, f"four graphs stuck in faults of the motion: {other_faults}"
+        assert bringups <= 6, f"six graphs stuck in faults of the motion: {other_faults}"
         workdir = tmp_path / f"graph{bringups}"
         workdir.mkdir()
         with graph_and_client(workdir, extra_args=args) as (g, client):
-            stuck = ""
+            stuck, failed_in_a_row = "", 0
             while not stuck and motion_s + _motion_s(client.status_log) < MIN_MOTION_S:
                 assert time.monotonic() < deadline, f"only {motion_s + _motion_s(client.status_log):.0f} s of motion"
                 res, _ = client.move_object(targets[n_goals % 2], timeout_s=240)
@@ -96,9 +98,13 @@ def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_
                 assert not own, f"goal {n_goals}: the graph faulted from its own load: {own}; {res.error_msg}"
                 if res.error_code == int(ErrorCode.NONE):
                     reached += 1
+                    failed_in_a_row = 0
                     continue
+                failed_in_a_row += 1
                 other_faults.append(f"goal {n_goals}: {ErrorCode(res.error_code).name}: {res.error_msg}")
                 stuck = _reset(client)  # the object is where the fault left it: go on from there
+                if not stuck and failed_in_a_row >= 3:  # the rig is caught in a state the motion cannot
+                    stuck = "three goals in a row failed"  # leave (tensions at a limit): a fresh graph
                 if stuck:
                     other_faults.append(f"{stuck}: a new graph")
             motion_s += _motion_s(client.status_log)
