@@ -12,7 +12,7 @@ A stream is stale when nothing arrived for
 * ``JITTER_S``: the worst extra gap between consecutive messages seen at a consumer under load, i.e.
   beyond the nominal period: measured with test/test_system_stress.py (the graph on the fake rig with
   two busy processes competing for the two cores; the supervisor reports the largest gap of every
-  stream in /diagnostics), rounded up. See :data:`JITTER_S` for the figures.
+  stream in /diagnostics, counted from arming on), rounded up. See :data:`JITTER_S` for the figures.
 
 A window can only be as sharp as its consumer's tick: the supervisor judges at 20 Hz, so a silence is
 seen between ``stale_after_s`` and ``stale_after_s + 0.05 s`` after the last message (plus, for the
@@ -29,9 +29,10 @@ from .params import ParamSpec
 __all__ = ["MISSED_PERIODS", "JITTER_S", "STREAM_RATE_PARAMS", "StreamWindows", "stale_after_s"]
 
 MISSED_PERIODS = 3
-#: s; the largest extra inter-arrival gap seen at the supervisor, rounded up with margin: 0.27 s (a 0.29 s
-#: gap of the tension aggregate during an SDBO plan, no extra load; mcss bench graph-cpu, 2026-12-21), and
-#: under the two busy processes of test/test_system_stress.py the gaps stayed below 0.1 s once armed
+#: s; the largest extra inter-arrival gap seen at the supervisor, rounded up: 0.24 s with no extra load (a
+#: 0.29 s gap of the tension aggregate during an SDBO plan, mcss bench graph-cpu) and 0.35 s under the two
+#: busy processes of test/test_system_stress.py (largest gaps once armed over 8 runs of both rigs,
+#: 2026-12-21: joint states 0.40 s, tensions 0.29 s, obstacles 0.27 s, object 0.25 s)
 JITTER_S = 0.4
 
 STREAM_RATE_PARAMS: Tuple[ParamSpec, ...] = (
