@@ -32,30 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-
-def _cpu_ticks(pid: int) -> int:
-    try:
-        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-        return int(fields[11]) + int(fields[12])
-    except (OSError, IndexError, ValueError):
-        return 0
-
-
-def _children(pid: int) -> dict:
-    out = {}
-    for p in Path("/proc").iterdir():
-        if p.name.isdigit():
-            try:
-                stat = (p / "stat").read_text()
-                ppid = int(stat.rsplit(")", 1)[1].split()[1])
-                if ppid == pid:
-                    cmd = (p / "cmdline").read_bytes().split(b"\0")
-                    mod = next((c.decode() for c in cmd if c.startswith(b"mcss_")), cmd[0].decode())
-                    ns = next((c.decode().split(":=")[1] for c in cmd if c.startswith(b"__ns:=")), "")
-                    out[int(p.name)] = f"{mod.split('.')[-1]}{' ' + ns if 'robot' in ns else ''}"
-            except (OSError, IndexError, ValueError):
-                pass
-    return out
+from mcss_control.cli.bench_graph_cpu import children, cpu_ticks  # one /proc reader for both benchmarks
 
 
 def pct(a, q):
@@ -100,13 +77,13 @@ def main() -> int:
     ex = MultiThreadedExecutor(num_threads=2)
     ex.add_node(node)
     threading.Thread(target=ex.spin, daemon=True).start()
-    procs = _children(bringup.pid)
-    ticks0 = {p: _cpu_ticks(p) for p in procs}
+    procs = children(bringup.pid)
+    ticks0 = {p: cpu_ticks(p) or 0 for p in procs}
     t0 = time.time()
     goal = subprocess.run([sys.executable, "-m", "mcss_control.cli", "goal", *map(str, args.goal), "--json"],
                           capture_output=True, text=True)
     wall = time.time() - t0
-    ticks1 = {p: _cpu_ticks(p) for p in procs}
+    ticks1 = {p: cpu_ticks(p) or 0 for p in procs}
     os.killpg(bringup.pid, signal.SIGINT)
     bringup.wait(timeout=60)
     ex.shutdown()
