@@ -376,12 +376,17 @@ def generate_layout(seed: int, n: int, start, goal, workspace: Workspace, object
 
 def _endpoint_cables(rig, qs: np.ndarray, qe: np.ndarray):
     """A predicate obstacles -> True when the cables and robot ends of the least-variance configurations at
-    qs and qe keep the safety margin to every obstacle (exact distances)."""
+    qs and qe keep the safety margin to every obstacle (exact distances).
+
+    The configurations are the spec's §2.5 least-variance placement without the tension level term
+    (``level_weight`` 0), the one the shipped sets were generated with, so that the generator stays a
+    pure function of its seed and settings across changes of the coordination's formation; the shipped
+    scenarios are checked clear with the coordination's own placement too (test_generator)."""
     from .collision import SystemGeometry, system_clearances
     from .statics import place_anchors_rig
 
     pts = np.stack([qs, qe])
-    placement = place_anchors_rig(rig, pts)
+    placement = place_anchors_rig(rig, pts, level_weight=0.0)
     if not np.all(placement.feasible):
         raise GenerationError(f"no feasible robot-end placement at the start or goal: {list(placement.reason)}")
     ends = placement.ends_m

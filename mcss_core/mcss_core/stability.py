@@ -41,7 +41,7 @@ from . import validation
 DEFAULT_PHI_REF_RAD = np.radians(30.0)
 DEFAULT_SPACING_M = 0.25  # spec §2.5 [DESIGN CHOICE]
 STABILITY_THRESHOLD = 0.6  # spec §5.5
-MAP_FORMAT_VERSION = "mcss-stability-map-1"
+MAP_FORMAT_VERSION = "mcss-stability-map-2"
 _TOL_N = 1e-6
 
 
@@ -221,7 +221,7 @@ def _grid_axes(wmin, wmax, spacing):
 
 def map_key(problem: "st.AnchorProblem", workspace_min_m, workspace_max_m, spacing_m, mu, nu, phi_ref_rad) -> str:
     """sha256 of everything the map depends on (layout, links, joint limits, L, m, g, T-limits, attachment,
-    anchor options, workspace, spacing, S_c weights, format version)."""
+    anchor options, tension level term, workspace, spacing, S_c weights, format version)."""
     def r(a):
         return np.round(np.asarray(a, dtype=float), 12).tolist()
     blob = dict(version=MAP_FORMAT_VERSION, bases=r(problem.bases_m), links=r(problem.links_m),
@@ -229,7 +229,9 @@ def map_key(problem: "st.AnchorProblem", workspace_min_m, workspace_max_m, spaci
                 g=r(problem.gravity_mps2), T=r(problem.tension_limits_n), att=r(problem.attachment_offset_m),
                 dsafe=r(problem.min_separation_m), mr=r(problem.reach_margin), bmin=r(problem.beta_min_rad),
                 jl=bool(problem.enforce_joint_limits), wmin=r(workspace_min_m), wmax=r(workspace_max_m),
-                h=r(spacing_m), mu=r(mu), nu=r(nu), phi=r(phi_ref_rad))
+                h=r(spacing_m), mu=r(mu), nu=r(nu), phi=r(phi_ref_rad),
+                level=[None if problem.tension_target_n is None else r(problem.tension_target_n),
+                       r(problem.level_weight)])
     return hashlib.sha256(json.dumps(blob, sort_keys=True).encode()).hexdigest()
 
 
@@ -388,31 +390,31 @@ def build_stability_map(problem: "st.AnchorProblem", workspace_min_m, workspace_
         code[:, :, iz][sel] = c[sel]
         feas[:, :, iz][sel] = f[sel]
 
-    for iz in range(nz):
-        init = None
-        if iz > 0:
-            below = ends[:, :, iz - 1].reshape(-1, n, 3)
-            ok = feas[:, :, iz - 1].reshape(-1)
-            if np.any(ok):
-                # warm start from below, shifted up by the grid step (same cable directions)
-                init = np.where(ok[:, None, None], below + np.array([0.0, 0.0, spacing]), np.nan)
-        store(iz, solve_layer(iz, init))
-    for iz in range(nz - 2, -1, -1):  # downward sweep for points still infeasible
-        retry = ~feas[:, :, iz] & feas[:, :, iz + 1]
+    def retry_from(iz, jz):
+        # points of layer iz still infeasible whose neighbour layer jz is feasible: warm start from there,
+        # shifted by the grid step (same cable directions)
+        retry = ~feas[:, :, iz] & feas[:, :, jz]
         if not np.any(retry):
-            continue
-        above = ends[:, :, iz + 1] - np.array([0.0, 0.0, spacing])
-        pts = G[:, :, iz][retry]
-        pl = st.place_anchors_problem(problem, pts, initial_ends_m=above[retry])
-        upd = np.zeros((nx, ny), bool)
-        upd[retry] = pl.feasible
-        if np.any(upd):
+            return
+        near = ends[:, :, jz] + np.array([0.0, 0.0, (iz - jz) * spacing])
+        pl = st.place_anchors_problem(problem, G[:, :, iz][retry], initial_ends_m=near[retry])
+        if np.any(pl.feasible):
             sub = retry.copy()
             sub[retry] = pl.feasible
             ends[:, :, iz][sub] = pl.ends_m[pl.feasible]
             tens[:, :, iz][sub] = pl.tensions_n[pl.feasible]
             code[:, :, iz][sub] = pl.reason_code[pl.feasible]
             feas[:, :, iz][sub] = True
+
+    # every node from the spec's initial guess, as `place_anchors_rig` solves a single point, so that at a
+    # node the map's ends are the placement's (the planners' cable check sees the formation the fake rig
+    # and the coordination start from); warm starts from the layer below / above only where that failed
+    for iz in range(nz):
+        store(iz, solve_layer(iz, None))
+        if iz > 0:
+            retry_from(iz, iz - 1)
+    for iz in range(nz - 2, -1, -1):  # downward sweep for points still infeasible
+        retry_from(iz, iz + 1)
     A = G + problem.attachment_offset_m
     Pf = np.where(feas[..., None, None], ends, A[..., None, :] + _dummy_ends(n))
     Tf = np.where(feas[..., None], tens, 1.0)

@@ -231,7 +231,28 @@ RIG_CASES = [
     ("margin negative", _mut_set(("safety_margin_m",), -0.05), "safety_margin_m", "must be >= 0"),
     ("separation zero", _mut_set(("min_robot_separation_m",), 0), "min_robot_separation_m", "must be > 0"),
     ("separation missing", _mut_del(("min_robot_separation_m",)), "min_robot_separation_m", "missing"),
+    ("target over band", _mut_set(("tension_target_n",), 95.0), "tension_target_n", "outside the band [14.5, 90.5]"),
+    ("target below m g / n", lambda d: d.update(tension_target_n=30.0, tension_band_margin=0.0), "tension_target_n",
+     "not above m g / n = 32.7 N"),
+    ("target string", _mut_set(("tension_target_n",), "40"), "tension_target_n", "expected a number"),
+    ("band margin half", _mut_set(("tension_band_margin",), 0.5), "tension_band_margin", "below 0.5"),
+    ("band margin negative", _mut_set(("tension_band_margin",), -0.1), "tension_band_margin", "must be >= 0"),
 ]
+
+
+def test_tension_target_and_band():
+    """The shipped rigs' levels at rest (spec §15.1), the band with its margin, the default when a rig file
+    has none (cables 30° from vertical), and the target scaled with the robot count (same cable angle)."""
+    sim, lab = load_rig("paper_sim"), load_rig("lab_rig")
+    assert (sim.tension_target_n, lab.tension_target_n) == (40.0, 8.0)
+    assert sim.tension_band_n == pytest.approx((14.5, 90.5)) and lab.tension_band_n == pytest.approx((2.45, 18.05))
+    d = _rig_dict()
+    del d["tension_target_n"], d["tension_band_margin"]
+    r = rig_from_dict(d)
+    assert r.tension_target_n == pytest.approx(10.0 * 9.81 / 3 / np.cos(np.radians(30.0)))
+    assert r.tension_band_margin == 0.1
+    assert rig_from_dict(rig_to_dict(sim)) == sim
+    assert sim.with_robot_count(4).tension_target_n == pytest.approx(30.0)
 
 
 @pytest.mark.parametrize("ext", [".yaml", ".json"])

@@ -145,11 +145,12 @@ def test_shipped_scenarios_keep_the_endpoint_cables_clear():
         c = system_clearances(pts, pl.ends_m, attach, ObstacleSet.from_shapes(sc.static_obstacles),
                               SystemGeometry.from_rig(sc.rig), "exact")
         assert c.cable_clearance_m.min() >= 0.0 and c.end_clearance_m.min() >= 0.0, name
-    # and the rule is what makes the difference for seed 0: the payload-only layout fails it
+    # and the rule is what makes the difference for seed 0: the payload-only layout fails it (with the
+    # rule's own placement, the §2.5 one without the level term)
     rig = load_rig("paper_sim")
     plain = generate_obstacles(0, 12, A[0], A[1], WS, rig.object_clearance_m)
     pts = np.stack([A[0], A[1]]).astype(float)
-    pl = place_anchors_rig(rig, pts)
+    pl = place_anchors_rig(rig, pts, level_weight=0.0)
     attach = np.repeat((pts + rig.attachment_offsets_m[0])[:, None, :], 3, axis=1)
     c = system_clearances(pts, pl.ends_m, attach, ObstacleSet.from_shapes(plain), SystemGeometry.from_rig(rig))
     assert c.cable_clearance_m.min() < 0.0

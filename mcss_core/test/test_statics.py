@@ -373,8 +373,8 @@ def test_anchor_trajectory_is_continuous_and_feasible():
 
 def test_analytic_jacobians_match_finite_differences():
     rng = np.random.default_rng(5)
-    for n in (2, 3, 4, 5):
-        prob = problem(n)
+    for n, level in ((2, False), (3, False), (4, False), (5, False), (2, True), (3, True), (5, True)):
+        prob = problem(n, tension_target_n=45.0, level_weight=0.7) if level else problem(n)
         M = 20
         A = rng.uniform([-2, -2, 1], [2, 2, 4], (M, 3))
         acc = rng.normal(size=(M, 3)) * (n != 2)
@@ -411,3 +411,18 @@ def test_rig_wrappers_with_paper_sim():
     np.testing.assert_allclose(r.tensions_n, pl.tensions_n, rtol=1e-12)
     four = st.place_anchors_rig(rig.with_robot_count(4), np.array([0.0, 0.0, 2.0]))
     assert four.feasible and four.ends_m.shape == (4, 3)
+
+
+@settings(max_examples=25, deadline=None)
+@given(hs.floats(-1.5, 1.5), hs.floats(-1.5, 1.5), hs.floats(1.0, 3.5), hs.floats(38.0, 60.0))
+def test_the_level_term_puts_the_formation_at_the_target(x, y, z, target):
+    """Spec §15.1: Var(T)/T̄² is blind to the level; with the level term a from-scratch placement has equal
+    tensions at the target level wherever that is feasible, and the drop h is the one of T̄ = m g L/(n h)."""
+    prob = problem(tension_target_n=target, level_weight=1.0)
+    pl = st.place_anchors_problem(prob, np.array([x, y, z]))
+    assume(bool(pl.feasible))
+    T = pl.tensions_n
+    assert abs(T.mean() - target) < 0.01 * target
+    assert T.std() < 0.01 * target
+    h = pl.ends_m[:, 2] - pl.attachment_m[2]
+    np.testing.assert_allclose(T.mean(), MASS * G * L / (3 * h.mean()), rtol=0.02)

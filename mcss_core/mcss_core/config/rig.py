@@ -20,6 +20,10 @@ Rig file keys (all required unless marked optional)::
     robot_end_radius_m: > 0
     safety_margin_m: >= 0
     min_robot_separation_m: > 0
+    tension_target_n: float              # optional: the tension level at rest (spec §15.1); default
+                                         # m g / (n cos 30°), cables 30° from vertical
+    tension_band_margin: 0 <= x < 0.5    # optional, default 0.1: the motion band keeps this fraction of
+                                         # T_max - T_min clear of each limit
 """
 from __future__ import annotations
 
@@ -197,8 +201,15 @@ class ObjectConfig:
         return np.stack([r * c45 * np.cos(theta), r * c45 * np.sin(theta), np.full(n, r * c45)], axis=1)
 
 
+#: default level at rest when a rig file has no tension_target_n: every cable this far from vertical
+#: (T = m g / (n cos θ); 37.8 N on paper_sim, 7.55 N on the lab rig) [DESIGN CHOICE]
+DEFAULT_TARGET_CABLE_ANGLE_RAD = math.radians(30.0)
+DEFAULT_TENSION_BAND_MARGIN = 0.1
+
+
 def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_end_radius_m, safety_margin_m,
-              min_robot_separation_m, src: str, path: str) -> Dict[str, Any]:
+              min_robot_separation_m, src: str, path: str, tension_target_n=None,
+              tension_band_margin=DEFAULT_TENSION_BAND_MARGIN) -> Dict[str, Any]:
     out: Dict[str, Any] = {}
     out["name"] = check_string(name, src, field_key(path, "name"))
     out["gravity_mps2"] = check_number(gravity_mps2, src, field_key(path, "gravity_mps2"), gt=0)
@@ -232,6 +243,24 @@ def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_en
     out["safety_margin_m"] = check_number(safety_margin_m, src, field_key(path, "safety_margin_m"), ge=0)
     out["min_robot_separation_m"] = check_number(min_robot_separation_m, src,
                                                  field_key(path, "min_robot_separation_m"), gt=0)
+    mp = field_key(path, "tension_band_margin")
+    margin = check_number(tension_band_margin, src, mp, ge=0)
+    if not margin < 0.5:
+        raise fail(src, mp, f"expected a fraction of the band's width below 0.5, got {margin!r}")
+    out["tension_band_margin"] = margin
+    lo, hi = tmin + margin * (tmax - tmin), tmax - margin * (tmax - tmin)
+    floor = obj.mass_kg * out["gravity_mps2"] / len(robots_l)  # vertical cables: the lowest level there is
+    tt = field_key(path, "tension_target_n")
+    if tension_target_n is None:
+        target = floor / math.cos(DEFAULT_TARGET_CABLE_ANGLE_RAD)
+    else:
+        target = check_number(tension_target_n, src, tt, gt=0)
+    if not lo <= target <= hi:
+        raise fail(src, tt, f"{target!r} N is outside the band [{lo:.4g}, {hi:.4g}] N (tension_limits_n with "
+                   f"tension_band_margin {margin:g} of its width clear of each limit)")
+    if not target > floor:
+        raise fail(src, tt, f"{target!r} N is not above m g / n = {floor:.4g} N: even vertical cables carry more")
+    out["tension_target_n"] = target
     return out
 
 
@@ -251,11 +280,14 @@ class RigConfig:
     robot_end_radius_m: float
     safety_margin_m: float
     min_robot_separation_m: float
+    tension_target_n: Optional[float] = None
+    tension_band_margin: float = DEFAULT_TENSION_BAND_MARGIN
 
     def __post_init__(self) -> None:
         norm = _norm_rig(self.name, self.gravity_mps2, self.robots, self.cable, self.object,
                          self.tension_limits_n, self.robot_end_radius_m, self.safety_margin_m,
-                         self.min_robot_separation_m, type(self).__name__, "")
+                         self.min_robot_separation_m, type(self).__name__, "", self.tension_target_n,
+                         self.tension_band_margin)
         for k, v in norm.items():
             object.__setattr__(self, k, v)
 
@@ -312,6 +344,14 @@ class RigConfig:
         return self.object.attachment_offsets_m(self.n_robots, self.base_azimuths_rad)
 
     @property
+    def tension_band_n(self) -> Tuple[float, float]:
+        """The band tensions keep in motion: [T_min, T_max] with ``tension_band_margin`` of its width clear
+        of each limit (spec §15.1; issue 17)."""
+        tmin, tmax = self.tension_limits_n
+        m = self.tension_band_margin * (tmax - tmin)
+        return (tmin + m, tmax - m)
+
+    @property
     def object_clearance_m(self) -> float:
         """Payload size D_C = bounding radius + safety margin (§3.2), e.g. 0.2121 + 0.05 for paper_sim."""
         return self.object.bounding_radius_m + self.safety_margin_m
@@ -337,7 +377,8 @@ class RigConfig:
             for a in az)
         return RigConfig(f"{self.name}_n{n}", self.gravity_mps2, robots, self.cable, self.object,
                          self.tension_limits_n, self.robot_end_radius_m, self.safety_margin_m,
-                         self.min_robot_separation_m)
+                         self.min_robot_separation_m, self.tension_target_n * self.n_robots / n,
+                         self.tension_band_margin)
 
 
 _RIG_KEYS = ("name", "gravity_mps2", "robots", "cable", "object", "tension_limits_n", "robot_end_radius_m",
@@ -347,7 +388,7 @@ _RIG_KEYS = ("name", "gravity_mps2", "robots", "cable", "object", "tension_limit
 def rig_from_dict(raw: Any, source: str = "<dict>") -> RigConfig:
     """Build a :class:`RigConfig` from the rig-file mapping; ``source`` names the file in errors."""
     src = source
-    check_mapping(raw, src, "", _RIG_KEYS)
+    check_mapping(raw, src, "", _RIG_KEYS, ("tension_target_n", "tension_band_margin"))
     robots_raw = check_sequence(raw["robots"], src, "robots")
     if not 2 <= len(robots_raw) <= 5:
         raise fail(src, "robots", f"expected 2 to 5 robots, got {len(robots_raw)}")
@@ -362,7 +403,8 @@ def rig_from_dict(raw: Any, source: str = "<dict>") -> RigConfig:
     obj = ObjectConfig(**_norm_object(o["mass_kg"], o["shape"], o["radius_m"], o.get("height_m"),
                                       o.get("attachment", "lumped"), src, "object"))
     norm = _norm_rig(raw["name"], raw["gravity_mps2"], robots, cable, obj, raw["tension_limits_n"],
-                     raw["robot_end_radius_m"], raw["safety_margin_m"], raw["min_robot_separation_m"], src, "")
+                     raw["robot_end_radius_m"], raw["safety_margin_m"], raw["min_robot_separation_m"], src, "",
+                     raw.get("tension_target_n"), raw.get("tension_band_margin", DEFAULT_TENSION_BAND_MARGIN))
     return RigConfig(**norm)
 
 
@@ -384,6 +426,8 @@ def rig_to_dict(rig: RigConfig) -> Dict[str, Any]:
         "robot_end_radius_m": rig.robot_end_radius_m,
         "safety_margin_m": rig.safety_margin_m,
         "min_robot_separation_m": rig.min_robot_separation_m,
+        "tension_target_n": rig.tension_target_n,
+        "tension_band_margin": rig.tension_band_margin,
     }
 
 

@@ -11,7 +11,8 @@ import numpy as np
 from .. import kinematics as kin
 from .anchor_problem import AnchorProblem
 
-__all__ = ["SampleContext", "n_vars", "ends_from_x", "x_from_ends", "best_branch", "evaluate", "jacobians_fd"]
+__all__ = ["SampleContext", "n_vars", "ends_from_x", "x_from_ends", "best_branch", "evaluate", "jacobians_fd",
+           "shape_rows"]
 
 # Constraint scaling: every g_j ≥ 0 is made dimensionless (tension / (T_max − T_min), length / (a2 + a3),
 # separation / d_safe, angle in rad) so that one set of tolerances fits all rigs.
@@ -39,6 +40,12 @@ class SampleContext:
         r = lambda a: None if a is None else np.repeat(a, k, axis=0)
         return SampleContext(r(self.A), r(self.f), r(self.prev), r(self.branch), r(self.psi_fix), r(self.x_ref),
                              self.sqrt_eps)
+
+
+def shape_rows(prob: AnchorProblem) -> int:
+    """Number of leading residual rows of `evaluate` that the optimum drives to zero when it can (the
+    variance rows and the level row), as opposed to the trade-off rows (continuity, tie-break)."""
+    return prob.n + (1 if prob.level_on else 0)
 
 
 def n_vars(n: int) -> int:
@@ -212,7 +219,8 @@ def _tensions_and_jac(prob: AnchorProblem, U, dU, f, jac: bool):
 
 
 def evaluate(prob: AnchorProblem, x, ctx: SampleContext, w_c: float, jac: bool = False):
-    """Objective residuals r (Σ r² = Var(T)/T̄² + w_c Σ‖P − P_prev‖²/L² + ε‖x − x_ref‖²) and scaled
+    """Objective residuals r (Σ r² = Var(T)/T̄² [+ w_T (T̄ − T_ref)²/T_ref²] + w_c Σ‖P − P_prev‖²/L²
+    + ε‖x − x_ref‖²; rows: the n variance rows, the level row when `prob.level_on`, then the rest) and scaled
     constraints g ≥ 0; with `jac` also their Jacobians (M,R,nv), (M,m,nv) (analytic, except the reach
     rows: forward differences, one per angle type since each robot's reach depends on its own angles)."""
     n, M = prob.n, len(x)
@@ -231,6 +239,10 @@ def evaluate(prob: AnchorProblem, x, ctx: SampleContext, w_c: float, jac: bool =
     sn = np.sqrt(n)
     dev = T - Tbar
     r = [dev / (sn * S)]
+    level = prob.level_on
+    if level:  # the level term (spec §15.1): √w_T (T̄ − T_ref)/T_ref
+        sw_t = np.sqrt(prob.level_weight) / prob.tension_target_n
+        r.append(sw_t * (Tbar - prob.tension_target_n))
     span = tmax - tmin
     scale_len = prob.scale_len_m
     reach = _reach_constraints(prob, P, ctx.branch)  # (M,n,k)
@@ -260,6 +272,8 @@ def evaluate(prob: AnchorProblem, x, ctx: SampleContext, w_c: float, jac: bool =
     dS = np.where(np.abs(Tbar) > floor, np.sign(Tbar), 0.0)[:, :, None] * dTbar
     dr_var = (dT - dTbar) / (sn * S[:, :, None]) - dev[:, None, :] * dS / (sn * S[:, :, None] ** 2)
     Jr = [np.swapaxes(dr_var, 1, 2)]
+    if level:
+        Jr.append(sw_t * np.swapaxes(dTbar, 1, 2))
     dP = L * np.swapaxes(dU, 2, 3)  # (M,nv,n,3)
     if cont:
         Jr.append(np.sqrt(w_c) / L * np.moveaxis(dP.reshape(M, nv, -1), 1, 2))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Optional
 
 import numpy as np
 
@@ -11,7 +12,10 @@ from .. import kinematics as kin
 from .. import validation
 from .loads import DEFAULT_GRAVITY_MPS2, tension_limits
 
-__all__ = ["AnchorProblem", "make_anchor_problem", "anchor_problem_from_rig"]
+__all__ = ["AnchorProblem", "make_anchor_problem", "anchor_problem_from_rig", "DEFAULT_LEVEL_WEIGHT"]
+
+#: w_T of the level term for rig problems [DESIGN CHOICE, measured in the issue-17 note]
+DEFAULT_LEVEL_WEIGHT = 1.0
 
 
 @dataclass(frozen=True)
@@ -21,6 +25,9 @@ class AnchorProblem:
     reach_margin: m_r (spec default 0.02); min_separation_m: d_safe; beta_min_rad: ends above the object,
     β ≥ β_min [DESIGN CHOICE 1°]; enforce_joint_limits: IK must exist *within the joint limits* (True,
     default) or only inside the reach shell (False, the spec's "same as the reach shell").
+    tension_target_n, level_weight: the tension level term w_T (T̄ − T_ref)²/T_ref² beside the variance
+    (spec §15.1: Var(T)/T̄² is blind to the level, so without it the drop h and the level drift);
+    level_weight 0 or no target: off.
     """
 
     bases_m: np.ndarray
@@ -35,10 +42,17 @@ class AnchorProblem:
     reach_margin: float = 0.02
     beta_min_rad: float = np.radians(1.0)
     enforce_joint_limits: bool = True
+    tension_target_n: Optional[float] = None
+    level_weight: float = 0.0
 
     @property
     def n(self) -> int:
         return int(self.bases_m.shape[0])
+
+    @property
+    def level_on(self) -> bool:
+        """Whether the objective has the tension level term."""
+        return self.tension_target_n is not None and self.level_weight > 0
 
     @cached_property
     def shoulders_m(self) -> np.ndarray:
@@ -83,7 +97,7 @@ class AnchorProblem:
 def make_anchor_problem(bases_m, links_m, joint_limits_rad, cable_length_m, mass_kg, tension_limits_n,
                         attachment_offset_m=(0.0, 0.0, 0.0), gravity_mps2=DEFAULT_GRAVITY_MPS2,
                         min_separation_m=1.0, reach_margin=0.02, beta_min_rad=np.radians(1.0),
-                        enforce_joint_limits=True) -> AnchorProblem:
+                        enforce_joint_limits=True, tension_target_n=None, level_weight=0.0) -> AnchorProblem:
     """Validated `AnchorProblem` from plain arrays."""
     bases, links, limits = kin.validate_robot_arrays(bases_m, links_m, joint_limits_rad)
     if bases.ndim != 2 or links.shape != bases.shape:
@@ -99,24 +113,30 @@ def make_anchor_problem(bases_m, links_m, joint_limits_rad, cable_length_m, mass
     min_separation_m = validation.non_negative(min_separation_m, "min_separation_m")
     beta_min_rad = validation.number(beta_min_rad, "beta_min_rad", ge=0.0, lt=np.pi / 2)
     tl = tension_limits(tension_limits_n)
+    level_weight = validation.non_negative(level_weight, "level_weight")
+    if tension_target_n is not None:
+        tension_target_n = validation.positive(tension_target_n, "tension_target_n")
     return AnchorProblem(bases_m=bases.copy(), links_m=links.copy(), joint_limits_rad=limits,
                          cable_length_m=validation.positive(cable_length_m, "cable_length_m"),
                          mass_kg=validation.positive(mass_kg, "mass_kg"), tension_limits_n=tl,
                          attachment_offset_m=off, gravity_mps2=validation.positive(gravity_mps2, "gravity_mps2"),
                          min_separation_m=min_separation_m, reach_margin=reach_margin, beta_min_rad=beta_min_rad,
-                         enforce_joint_limits=bool(enforce_joint_limits))
+                         enforce_joint_limits=bool(enforce_joint_limits), tension_target_n=tension_target_n,
+                         level_weight=level_weight)
 
 
 def anchor_problem_from_rig(rig, **overrides) -> AnchorProblem:
     """`AnchorProblem` from a RigConfig-like object (duck-typed: bases_m, links_m, joint_limits_rad,
     cable.length_m, object.mass_kg, object.attachment_offsets_m(n), tension_limits_n, gravity_mps2,
-    min_robot_separation_m). Only the lumped attachment is supported (spec §2.5)."""
+    min_robot_separation_m, tension_target_n). Only the lumped attachment is supported (spec §2.5). The
+    rig's tension target comes with `DEFAULT_LEVEL_WEIGHT` unless ``level_weight`` is overridden."""
     try:
         bases, links, limits = kin.rig_arrays(rig)
         offs = np.asarray(rig.object.attachment_offsets_m(rig.n_robots), float)
         kw = dict(cable_length_m=rig.cable.length_m, mass_kg=rig.object.mass_kg,
                   tension_limits_n=tuple(rig.tension_limits_n), gravity_mps2=rig.gravity_mps2,
-                  min_separation_m=rig.min_robot_separation_m)
+                  min_separation_m=rig.min_robot_separation_m,
+                  tension_target_n=getattr(rig, "tension_target_n", None), level_weight=DEFAULT_LEVEL_WEIGHT)
     except AttributeError as exc:
         raise ValueError(f"rig: not a RigConfig-like object ({exc})") from exc
     if not np.allclose(offs, offs[0]):

@@ -8,12 +8,12 @@ from typing import Sequence
 import numpy as np
 
 from .. import kinematics as kin
-from .anchor_model import SampleContext, best_branch, ends_from_x, evaluate, n_vars
+from .anchor_model import SampleContext, best_branch, ends_from_x, evaluate, n_vars, shape_rows
 from .anchor_problem import AnchorProblem
 from .lumped import tensions_from_directions
 from .results import NEGATIVE, OUT_OF_PLANE, OVER_LIMIT, SINGULAR, SLACK
 
-__all__ = ["DEFAULT_START_WEIGHT", "default_x0", "plane_azimuth", "solve_batch"]
+__all__ = ["DEFAULT_START_WEIGHT", "default_x0", "level_elevation_rad", "plane_azimuth", "solve_batch"]
 
 _MARGIN = 1e-4  # inner margin δ on every scaled constraint (the result meets the exact constraints)
 _PENALTY = 1e8  # ρ of the quadratic penalty on margin violations
@@ -33,7 +33,7 @@ def _solve_lm(prob, x, ctx, w_c, max_iter=30):
     """
     x = x.copy()
     M, nv = x.shape
-    n = prob.n
+    n = shape_rows(prob)
     eye = np.eye(nv)
     r, g = evaluate(prob, x, ctx, w_c)
     cost = np.sum(r * r, axis=1) + _PENALTY * np.sum(np.maximum(0.0, _MARGIN - g) ** 2, axis=1)
@@ -122,6 +122,12 @@ def default_x0(prob: AnchorProblem, A, beta_rad=np.radians(60.0), psi_offset=0.0
     return np.concatenate([psi, np.full_like(psi, beta_rad)], axis=1)
 
 
+def level_elevation_rad(prob: AnchorProblem) -> float:
+    """β of equal cables at the target level: sin β = h / L = m g / (n T_ref) (clipped to [β_min, 80°])."""
+    s_ = prob.mass_kg * prob.gravity_mps2 / (prob.n * prob.tension_target_n)
+    return float(np.clip(np.arcsin(min(s_, 1.0)), prob.beta_min_rad, np.radians(80.0)))
+
+
 # further starts of the multi-start (β, ψ offset); the spec's initial guess is always tried first
 _STARTS = ((np.radians(60.0), 0.0), (np.radians(45.0), 0.0), (np.radians(75.0), 0.0),
            (np.radians(30.0), 0.0), (np.radians(60.0), np.radians(25.0)), (np.radians(60.0), -np.radians(25.0)),
@@ -173,6 +179,8 @@ def _evaluate_final(prob: AnchorProblem, x, ctx: SampleContext, w_c):
     code = np.where(~reach_ok | ~beta_ok, 2, code)
     Tbar = np.mean(T, axis=1)
     obj = np.var(T, axis=1) / np.maximum(Tbar ** 2, 1e-300)
+    if prob.level_on:
+        obj = obj + prob.level_weight * ((Tbar - prob.tension_target_n) / prob.tension_target_n) ** 2
     if ctx.prev is not None and w_c > 0:
         obj = obj + w_c * np.sum((P - ctx.prev) ** 2, axis=(1, 2)) / prob.cable_length_m ** 2
     return P, T, code, obj, tr.residual_n, psi, beta
@@ -208,7 +216,8 @@ def solve_batch(prob: AnchorProblem, A, f, prev=None, w_c=0.0, x_init=None, mult
                 start_weight=DEFAULT_START_WEIGHT, extra_starts: Sequence[np.ndarray] = ()):
     """Solve the §2.5 problem for a batch A (M,3), f (M,3); returns a dict of arrays (M, …).
 
-    Starts, in order: `x_init` (warm start) if given, the spec's initial guess, then `_STARTS[1:]` and
+    Starts, in order: `x_init` (warm start) if given, the spec's initial guess, with the level term the
+    spec's guess at the target level's elevation (`level_elevation_rad`), then `_STARTS[1:]` and
     `extra_starts` (multi-start). A sample is done when it is feasible with objective ≤ `_OBJ_TOL` (equal
     tensions), feasible after `_MAX_STARTS_FEASIBLE` starts (the feasible result of least objective is
     kept) or clearly infeasible after `_MAX_STARTS_HOPELESS` starts; an infeasible sample keeps its first
@@ -224,6 +233,12 @@ def solve_batch(prob: AnchorProblem, A, f, prev=None, w_c=0.0, x_init=None, mult
         starts.append(np.asarray(x_init, float))
     for beta, off in (_STARTS if multistart else _STARTS[:1]):
         starts.append((beta, off))
+    if prob.level_on:
+        # next to the spec's guess, the same at the cables' elevation of the target level (T̄ = m g L /
+        # (n h), spec §15.1): from β = 60° the iterate can stall on a reach boundary on its way to the
+        # level. Second, not first: from the level's elevation the from-scratch formation put paper_sim's
+        # robot 1 over its base axis at scenario 1's start, its base joint then ran into its ±π margin
+        starts.insert(len(starts) - (len(_STARTS) if multistart else 1) + 1, (level_elevation_rad(prob), 0.0))
     starts.extend(np.asarray(s_, float) for s_ in extra_starts)
     done = np.zeros(M, dtype=bool)
     feasible = np.zeros(M, dtype=bool)

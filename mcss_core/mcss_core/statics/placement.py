@@ -139,13 +139,17 @@ def place_anchors_along(positions_m, accelerations_m, bases_m, links_m, joint_li
     return place_anchors_along_problem(prob, positions_m, accelerations_m, continuity_weight, initial_ends_m)
 
 
+#: keyword arguments of the rig forms that go to the problem (`anchor_problem_from_rig`)
+_PROBLEM_OPTIONS = ("reach_margin", "beta_min_rad", "enforce_joint_limits", "level_weight")
+
+
 def place_anchors_rig(rig, position_m, accel_mps2=None, **kw) -> AnchorPlacement:
     """`place_anchors_problem` with the problem read from a RigConfig-like object."""
-    opts = {k: kw.pop(k) for k in ("reach_margin", "beta_min_rad", "enforce_joint_limits") if k in kw}
+    opts = {k: kw.pop(k) for k in _PROBLEM_OPTIONS if k in kw}
     return place_anchors_problem(anchor_problem_from_rig(rig, **opts), position_m, accel_mps2, **kw)
 
 
 def place_anchors_along_rig(rig, positions_m, accelerations_m=None, **kw) -> AnchorPlacement:
     """`place_anchors_along_problem` with the problem read from a RigConfig-like object."""
-    opts = {k: kw.pop(k) for k in ("reach_margin", "beta_min_rad", "enforce_joint_limits") if k in kw}
+    opts = {k: kw.pop(k) for k in _PROBLEM_OPTIONS if k in kw}
     return place_anchors_along_problem(anchor_problem_from_rig(rig, **opts), positions_m, accelerations_m, **kw)
