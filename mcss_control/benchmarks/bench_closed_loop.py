@@ -1,14 +1,14 @@
 """Physical tensions of the online coordination in closed loop with the emulator, without ROS.
 
-    python mcss_control/benchmarks/bench_closed_loop.py [--nominal-pull A ...] [--speed V]
+    python mcss_control/benchmarks/bench_closed_loop.py [--level-weight W ...] [--speed V]
 
 FakeRig (servo lag ω_n 4 rad/s as in mcss.yaml, speed and acceleration limits) + OnlineCoordinator +
 CommandInterpolator: straight-line object setpoints at 10 Hz along the paper's path and back twice
 ((0, 2, 1) → (0, −2, 3) → (0.5, −1, 3) → (0, −2, 3) → (0.5, −1, 3)), joint commands at 50 Hz with the
-drivers' 0.5 rad/s speed cap, physics at 100 Hz. Prints, per leg and per nominal_pull value, the range
-of the emulated (physical, equilibrium) tensions and the largest joint step of a setpoint. It is how
-the tension creep of the plain continuity (37 -> 68 N) and the swings of the nominal pull were measured
-(see the OnlineCoordinator docstring).
+drivers' 0.5 rad/s speed cap, physics at 100 Hz. Prints, per leg and per level_weight value, the range
+of the emulated (physical, equilibrium) tensions in motion, the tensions at the leg's end and the
+largest joint step of a setpoint. It is how the tension creep without the level term (40 -> 59 N) and
+the level term's effect were measured (see the OnlineCoordinator docstring).
 """
 from __future__ import annotations
 
@@ -19,6 +19,7 @@ import numpy as np
 from mcss_control.coordination.interpolation import CommandInterpolator
 from mcss_control.coordination.online import OnlineCoordinator, OnlineParams
 from mcss_core.config import load_scenario
+from mcss_core.statics import DEFAULT_LEVEL_WEIGHT
 from mcss_drivers.fake import FakeRig, FakeRigOptions
 from mcss_drivers.protocol import JointCommand
 
@@ -26,12 +27,14 @@ LEGS = [(0.0, 2.0, 1.0), (0.0, -2.0, 3.0), (0.5, -1.0, 3.0), (0.0, -2.0, 3.0), (
 DRIVER_CAP_RADPS = 0.5
 
 
-def run(nominal_pull: float, speed_mps: float, dt_s: float = 0.1) -> None:
+def run(level_weight: float, speed_mps: float, dt_s: float = 0.1) -> None:
     sc = load_scenario("scenario1")
     rig = FakeRig.from_scenario(sc, np.random.default_rng(0),
                                 options=FakeRigOptions(servo_natural_frequency_radps=4.0))
-    oc = OnlineCoordinator(sc.rig, OnlineParams(nominal_pull=nominal_pull))
+    oc = OnlineCoordinator(sc.rig, OnlineParams(level_weight=level_weight))
     oc.seed_from_joints(rig.state.joints_rad)
+    label = f"level_weight {level_weight}"
+    print(f"{label}: start, tensions {np.round(rig.state.tensions_n, 1).tolist()} N")
     interp = CommandInterpolator()
     t, steps = 0.0, []
     for a, b in zip(LEGS[:-1], LEGS[1:]):
@@ -42,7 +45,7 @@ def run(nominal_pull: float, speed_mps: float, dt_s: float = 0.1) -> None:
             q_prev = oc.joints_rad.copy()
             sol = oc.solve(a + (b - a) * min(i, n) / n, (0.0, 0.0, 0.0), dt_s)
             if not sol.feasible:
-                print(f"nominal_pull {nominal_pull}: infeasible setpoint: {sol.reason}")
+                print(f"{label}: infeasible setpoint: {sol.reason}")
                 return
             steps.append(float(np.abs(sol.joints_rad - q_prev).max()))
             speeds = np.minimum(sol.max_speeds_radps, DRIVER_CAP_RADPS)
@@ -60,18 +63,20 @@ def run(nominal_pull: float, speed_mps: float, dt_s: float = 0.1) -> None:
                     else:
                         lo = -np.inf  # no equilibrium: a cable went slack
                 t += 2.0 * 0.01
-        print(f"nominal_pull {nominal_pull}: {np.round(a, 1).tolist()} -> {np.round(b, 1).tolist()}: physical "
-              f"tensions {lo:.1f}..{hi:.1f} N")
-    print(f"nominal_pull {nominal_pull}: largest joint step of a setpoint {max(steps):.3f} rad")
+        rest = np.round(rig.state.tensions_n, 1).tolist()
+        print(f"{label}: {np.round(a, 1).tolist()} -> {np.round(b, 1).tolist()}: physical "
+              f"tensions {lo:.1f}..{hi:.1f} N, at the end {rest} N")
+    print(f"{label}: largest joint step of a setpoint {max(steps):.3f} rad")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--nominal-pull", type=float, nargs="+", default=[0.0, 0.01, 0.05])
+    ap.add_argument("--level-weight", type=float, nargs="+", default=[0.0, DEFAULT_LEVEL_WEIGHT],
+                    help="w_T of the tension level term (0 = off)")
     ap.add_argument("--speed", type=float, default=0.3, help="object speed along the legs, m/s")
     args = ap.parse_args()
-    for a in args.nominal_pull:
-        run(a, args.speed)
+    for w in args.level_weight:
+        run(w, args.speed)
 
 
 if __name__ == "__main__":

@@ -49,7 +49,7 @@
     joint_limit_margin_rad: 0.05  # the placement keeps every joint this far inside its limits
     min_speed_radps: 0.5          # floor of the commanded joint speed (= the drivers' cap: never brake a lagging joint)
     placement_load: static        # end placement balances m*g (static) or m*(a - g) (dynamic); see mcss_control.coordination.online
-    nominal_pull: 0.0             # 0 = off; > 0 pulls the formation toward the nominal one (see mcss_control.coordination.online)
+    level_weight: 1.0             # w_T: the formation holds the rig's tension_target_n (spec §15.1; 0 = off, the level drifts)
 
 /**/supervisor:
   ros__parameters:

@@ -30,8 +30,8 @@ COORDINATOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
                "is refused (branch flips, wraps)", 1e-4, 10.0),
     field_spec(_O, "joint_limit_margin_rad", "rad; the placement keeps every joint this far inside its limits",
                0.0, 1.0),
-    field_spec(_O, "nominal_pull", "share of the way from the previous ends to the nominal formation in each "
-               "continuity target (tension level; 0 = off)", 0.0, 1.0),
+    field_spec(_O, "level_weight", "w_T of the tension level term: the formation holds the rig's "
+               "tension_target_n (spec §15.1; 0 = off, the level drifts)", 0.0, 1e6),
     ParamSpec("setpoint_timeout_s", "float", 0.5, "s; no setpoint for this long while moving -> hold at the "
               "measured joints", 0.01, 60.0),
     ParamSpec("command_rate_hz", "float", 50.0, "Hz; joint targets interpolated between setpoints", 1.0, 1000.0),

@@ -476,19 +476,18 @@ def test_cable_through_obstacle_on_nominal_is_repaired(repair_case, repair_run):
 
 
 def test_unrepairable_start_collision_is_reported(scen1):
-    """The spec start (0, 2, 1) among the layout of the spec's payload-only generator rules (seed 0): its
-    nominal cable crosses an obstacle at the first sample, where the offsets vanish (§8.4) — the collision
-    must be reported, not hidden. (The shipped scenario 1 is generated with the endpoint-cable rule.)"""
+    """A sphere on the middle of robot 1's nominal cable at the start (0, 2, 1): the cable crosses it at
+    the first sample, where the offsets vanish (§8.4), so the collision must be reported, not hidden."""
     from dataclasses import replace
 
-    from mcss_core.config import Workspace
-    from mcss_core.generator import generate_obstacles
+    from mcss_core.geometry.shapes import Sphere
 
-    plain = generate_obstacles(0, 12, scen1.start_m, scen1.goal_m, Workspace((-3.0, -3.0, 0.0), (3.0, 3.0, 9.0)),
-                               scen1.rig.object_clearance_m)
-    scen1 = replace(scen1, static_obstacles=tuple(plain))
     path = [[0.0, 2.0, 1.0], [0.0, 2.0, 4.5], [0.0, -2.0, 4.5], [0.0, -2.0, 3.0]]
     params = co.CoordinationParams(n_samples=60)
+    free = co.coordinate(scen1, traj_of(path), "pso", np.random.default_rng(2), iterations=1, population=5,
+                         params=params)
+    mid = 0.5 * (free.ends_m[0, 0] + free.object_positions_m[0] + scen1.rig.attachment_offsets_m[0])
+    scen1 = replace(scen1, static_obstacles=scen1.static_obstacles + (Sphere(tuple(map(float, mid)), 0.15),))
     r = co.coordinate(scen1, traj_of(path), "pso", np.random.default_rng(2), iterations=10, population=10,
                       params=params)
     final = clearances(scen1, r.t_s, r.object_positions_m, r.ends_m)

@@ -104,13 +104,14 @@ def _mean_tension_along(c, legs, step_m=0.04):
     return np.array(out)
 
 
-def test_the_nominal_pull_keeps_the_tension_level_from_creeping():
-    """Var(T)/T̄² ignores the level: with continuity alone the formation spreads along the paper's path
-    (37 N -> 68 N); the nominal pull keeps it near the from-scratch placement (41 N at the goal)."""
+def test_the_level_term_keeps_the_tension_level_from_creeping():
+    """Var(T)/T̄² ignores the level: with continuity alone (level_weight 0) the formation spreads along the
+    paper's path and the level creeps (40 N -> 60 N); with the rig's level term it stays at the rig's
+    tension target (spec §15.1), and the joints still move smoothly."""
     legs = [SC.start_m, SC.goal_m, (0.5, -1.0, 3.0), SC.goal_m]
-    plain = _mean_tension_along(seeded(OnlineParams(nominal_pull=0.0)), legs)
-    pulled = _mean_tension_along(seeded(OnlineParams(nominal_pull=0.05)), legs)
-    nominal = float(np.mean(solve_configuration(RIG, SC.goal_m).tensions_n))
-    assert plain[:, 0].max() > nominal + 15.0  # the creep is real
-    assert pulled[:, 0].max() < nominal + 3.0
-    assert pulled[:, 1].max() < 0.15  # and the joints still move smoothly
+    target = RIG.tension_target_n
+    plain = _mean_tension_along(seeded(OnlineParams(level_weight=0.0)), legs)
+    held = _mean_tension_along(seeded(OnlineParams()), legs)
+    assert plain[:, 0].max() > target + 15.0  # the creep is real
+    assert np.all(np.abs(held[:, 0] - target) < 0.05 * target)
+    assert held[:, 1].max() < 0.15

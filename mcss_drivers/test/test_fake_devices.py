@@ -64,7 +64,7 @@ def test_rig_at_the_anchor_placement_hangs_the_object_where_it_was_planned(scena
     np.testing.assert_allclose(np.linalg.norm(st_.ends_m - st_.attachment_m, axis=1), L, rtol=1e-12)
     assert st_.taut.all() and st_.physics_ok
     np.testing.assert_allclose(st_.tensions_n, placement.tensions_n, rtol=1e-8)
-    np.testing.assert_allclose(st_.tensions_n, 37.2, atol=0.05)
+    np.testing.assert_allclose(st_.tensions_n, scenario.rig.tension_target_n, atol=0.05)  # the rig's level
     # equal to the statics of the spec at those ends
     ref = statics.tensions(placement.ends_m, placement.attachment_m[None], 10.0, (5.0, 100.0))
     np.testing.assert_allclose(st_.tensions_n, ref.tensions_n, rtol=1e-9)

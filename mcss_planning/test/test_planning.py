@@ -198,9 +198,10 @@ def test_mcss_plan_cli_writes_the_result_and_rejects_bad_input(tmp_path):
 
 
 def test_cable_check_needs_anchors_and_reports_a_start_whose_cables_cross_an_obstacle(scenario1):
-    """The shipped scenarios keep the endpoint cables clear (mcss_core generator rule); the spec's
-    payload-only layout for the same seed does not, and --cable-check refuses its start."""
+    """The shipped scenarios keep the endpoint cables clear (mcss_core generator rule); with a sphere on
+    the middle of a least-variance cable at the start, --cable-check refuses the start."""
     from mcss_core.collision import SystemGeometry, system_clearances
+    from mcss_core.geometry.shapes import Sphere
     from mcss_core.stability import stability_map_for_rig
 
     from dataclasses import replace
@@ -208,14 +209,12 @@ def test_cable_check_needs_anchors_and_reports_a_start_whose_cables_cross_an_obs
     with pytest.raises(ValueError, match="anchors"):
         make_fitness(scenario1, PlanRequest(cable_check=True))
     smap = stability_map_for_rig(scenario1.rig, workspace=scenario1.workspace)
-    # the spec's generator rules alone (payload only) put a cable through an obstacle at (0,2,1) for seed 0
-    plain = generate_obstacles(0, 12, scenario1.start_m, scenario1.goal_m,
-                               Workspace((-3.0, -3.0, 0.0), (3.0, 3.0, 9.0)), scenario1.rig.object_clearance_m)
-    scenario1 = replace(scenario1, static_obstacles=tuple(plain))
     start = np.asarray(scenario1.start_m, dtype=float)
     ends = smap.translated_ends(start[None])
-    # independent exact check: at scenario 1's start a least-variance cable crosses a static obstacle
     attach = np.repeat((start + scenario1.rig.attachment_offsets_m[0])[None, None], 3, axis=1)
+    mid = 0.5 * (ends[0, 0] + attach[0, 0])
+    scenario1 = replace(scenario1, static_obstacles=scenario1.static_obstacles + (Sphere(tuple(map(float, mid)), 0.15),))
+    # independent exact check: at the start a least-variance cable crosses that obstacle
     clr = system_clearances(start[None], ends, attach, ObstacleSet.from_shapes(scenario1.static_obstacles),
                             SystemGeometry.from_rig(scenario1.rig), "exact")
     assert clr.cable_clearance_m.min() < 0

@@ -29,18 +29,17 @@ moment, so the ends are solved per setpoint:
 * The joint-step guard (:mod:`.step_guard`): a solution whose joints move more than
   ``max_joint_step_rad`` (default 0.35 rad) in one setpoint of 0.1 s is solved again with the
   continuity weight 100× heavier, and refused ('discontinuous', UNREACHABLE) if that still jumps.
-* Tension level (known weakness, not fixed): Var(T)/T̄² is blind to the level, so with continuity
-  alone the formation keeps whatever spread it has and drifts: along the paper's path from (0, 2, 1)
-  to (0, −2, 3) the mean tension creeps from 37 N to 68 N (the from-scratch placement at the goal
-  gives 41 N), and later goals run at 65–100 N, where servo transients crossed T_max once on the graph
-  (102 N). ``nominal_pull`` α > 0 [DESIGN CHOICE, default 0 = off] makes the continuity target a
-  point α of the way from the previous ends to the nominal formation at the setpoint (the §2.5
-  placement from the spec's initial guess, re-solved every 0.15 m and carried with the object in
-  between). Pure placement alone, it works (37–41 N, joint steps ≤ 0.1 rad); but the formation then
-  changes shape while the servos lag, and the physical tensions swing (closed loop FakeRig + this
-  coordinator, no ROS, the path and back twice: α = 0 31–73 N, α = 0.01 17–54 N, α = 0.05 −5–85 N; on
-  the graph α = 0.01 and 0.05 both went below 0 N on the first goal). So it stays off until the
-  placement also accounts for the lag.
+* Tension level (spec §15.1): Var(T)/T̄² is blind to the level, so with continuity alone the formation
+  keeps whatever spread it has and drifts (closed loop FakeRig + this coordinator, no ROS, the paper's
+  path and back twice, ``mcss_control/benchmarks/bench_closed_loop.py``: 40 N -> 59 N at rest, and on
+  the graph later goals ran at 65-106 N, where servo transients crossed T_max). The placement problem
+  carries the rig's ``tension_target_n`` with the level term w_T (T̄ − T_ref)²/T_ref²
+  (``level_weight``, default ``statics.DEFAULT_LEVEL_WEIGHT`` = 1 [DESIGN CHOICE]), so the formation's
+  drop h is held at the target's while continuity still shapes the layout. Same bench, level_weight
+  0 / 0.1 / 1 / 10: physical tensions in motion 35-60 / 28-57 / 34-51 / 28-60 N, at rest 59 / 40 / 40 /
+  40 N, largest joint step 0.15 / 0.05 / 0.08 / 0.05 rad. (It replaced ``nominal_pull``, a pull toward
+  a from-scratch formation: the level held in pure placement, but the whole formation changed shape
+  while the servos lagged and the physical tensions swung down to -5 N.)
 * Max joint speeds for the motion cards: ``speed_margin`` · |Δφ| / Δt per joint, at least
   ``min_speed_radps`` [DESIGN CHOICE, default 0.5 rad/s = the drivers' cap]; the motion-card driver caps
   them at its limit. The floor matters: a joint lags its target (servo), and a speed cap that falls with
@@ -55,7 +54,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass
-from typing import Optional, Tuple
+from typing import Optional
 
 import numpy as np
 
@@ -67,7 +66,7 @@ from mcss_core.errors import ErrorCode
 
 from . import step_guard as guard
 
-__all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator", "NOMINAL_REFRESH_M"]
+__all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator"]
 
 
 @dataclass(frozen=True)
@@ -80,13 +79,13 @@ class OnlineParams:
     placement_load: str = "static"
     joint_limit_margin_rad: float = 0.05
     max_joint_step_rad: float = 0.35
-    nominal_pull: float = 0.0
+    level_weight: float = st.DEFAULT_LEVEL_WEIGHT
 
     def __post_init__(self) -> None:
         val.one_of(self.placement_load, "placement_load", ("static", "dynamic"))
         for name, check in (("continuity_weight", val.non_negative), ("speed_margin", val.positive),
                             ("min_speed_radps", val.non_negative), ("joint_limit_margin_rad", val.non_negative),
-                            ("max_joint_step_rad", val.positive), ("nominal_pull", val.non_negative)):
+                            ("max_joint_step_rad", val.positive), ("level_weight", val.non_negative)):
             object.__setattr__(self, name, check(getattr(self, name), name))
 
 
@@ -128,8 +127,8 @@ class OnlineCoordinator:
             raise ValueError(f"joint_limit_margin_rad: {m} leaves an empty joint range")
         robots = tuple(dataclasses.replace(r, joint_limits_rad=tuple(tuple(map(float, lim[k, j])) for j in range(3)))
                        for k, r in enumerate(rig.robots))
-        self._prob = st.anchor_problem_from_rig(dataclasses.replace(rig, robots=robots))
-        self._nominal: Optional[Tuple[np.ndarray, np.ndarray]] = None  # (H, ends) for nominal_pull
+        self._prob = st.anchor_problem_from_rig(dataclasses.replace(rig, robots=robots),
+                                                level_weight=self.params.level_weight)
         self.ends_m: Optional[np.ndarray] = None
         self.joints_rad: Optional[np.ndarray] = None
 
@@ -187,21 +186,10 @@ class OnlineCoordinator:
         nan3 = np.full((n, 3), np.nan)
         prev_e, prev_q = self.ends_m, self.joints_rad
         load_acc = acc if self.params.placement_load == "dynamic" else None
-        target = prev_e
-        alpha = self.params.nominal_pull
-        if alpha > 0.0:  # continuity toward a point a little way from the previous ends to the nominal ones
-            cached = self._nominal
-            if cached is None or float(np.linalg.norm(H - cached[0])) > NOMINAL_REFRESH_M:
-                nom = st.place_anchors_problem(self._prob, H, None, 0.0, multistart=False)
-                P_nom = np.asarray(nom.ends_m, dtype=float)
-                if bool(nom.feasible) and np.all(np.isfinite(P_nom)):
-                    self._nominal = cached = (H.copy(), P_nom)
-            if cached is not None:  # the nominal formation, carried along with the object
-                target = prev_e + alpha * (cached[1] + (H - cached[0]) - prev_e)
-        pl = st.place_anchors_problem(self._prob, H, load_acc, w_c, previous_ends_m=target, initial_ends_m=prev_e,
+        pl = st.place_anchors_problem(self._prob, H, load_acc, w_c, previous_ends_m=prev_e, initial_ends_m=prev_e,
                                       multistart=False)
         if not bool(pl.feasible):
-            pl = st.place_anchors_problem(self._prob, H, load_acc, w_c, previous_ends_m=target,
+            pl = st.place_anchors_problem(self._prob, H, load_acc, w_c, previous_ends_m=prev_e,
                                           initial_ends_m=prev_e, multistart=True)
         P = np.asarray(pl.ends_m, dtype=float)
         if not bool(pl.feasible) or not np.all(np.isfinite(P)):
@@ -225,7 +213,3 @@ class OnlineCoordinator:
                                     f"{tr.reason}", P, q, T, t0)
         return P, q, T, np.abs(q - prev_q)
 
-
-#: the nominal formation (for ``nominal_pull``) is solved again once the object moved this far (m); in
-#: between it is translated with the object (a fresh solve every setpoint cost 18 ms more a setpoint)
-NOMINAL_REFRESH_M = 0.15

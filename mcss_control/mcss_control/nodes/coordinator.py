@@ -18,7 +18,7 @@ point (:func:`mcss_control.coordination.solve_configuration` against the static 
 or not, the error code and reason, ends, joints, tensions.
 
 Parameters (section coordinator): scenario, rig, continuity_weight, setpoint_timeout_s, speed_margin,
-min_speed_radps, placement_load, max_joint_step_rad, joint_limit_margin_rad, nominal_pull, command_rate_hz.
+min_speed_radps, placement_load, max_joint_step_rad, joint_limit_margin_rad, level_weight, command_rate_hz.
 """
 from __future__ import annotations
 
