@@ -162,83 +162,123 @@ def budget_lines(s: Dict[str, object]) -> List[Tuple[str, float, float, bool]]:
     return [(label, value, limit, value <= limit) for label, value, limit in checks]
 
 
+class GraphRun:
+    """The graph brought up with ``mcss bringup`` for a benchmark: its own ROS domain if none is set,
+    localhost discovery, a free UDP port plan, a truth log; goals sent with ``mcss goal`` (and ``mcss
+    reset`` after a failed one, so the motion's fault does not refuse the rest); stopped with SIGINT.
+    Shared by ``graph-cpu`` and ``goals``."""
+
+    def __init__(self, tag: str, scenario: str, rig: str, params: Sequence[str] = (), extra: Sequence[str] = (),
+                 keep: Optional[Path] = None):
+        from mcss_core.graph import free_udp_base
+
+        self.tag, self.scenario, self.rig = tag, scenario, rig
+        self.env = dict(os.environ)
+        self.env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+        self.env.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(100, 200)))
+        self.work = keep or Path(tempfile.mkdtemp(prefix=f"mcss-{tag}-"))
+        self.work.mkdir(parents=True, exist_ok=True)
+        self.truth = self.work / "truth.jsonl"
+        self.cmd = [sys.executable, "-m", "mcss_control.cli", "bringup", "--scenario", scenario, "--rig", rig,
+                    "--udp-base-port", str(free_udp_base()), "--log-dir", str(self.work / "logs"),
+                    "--truth-log", str(self.truth)]
+        for p in params:
+            self.cmd += ["--param", p]
+        self.cmd += list(extra)
+        self.out_path = self.work / "bringup.out"
+        self.proc: Optional[subprocess.Popen] = None
+        self.ready_s = float("nan")
+
+    def start(self, timeout_s: float = 180.0) -> bool:
+        """Start and wait for every process to be ready; False (and the output printed) if it did not."""
+        with open(self.out_path, "w") as out:
+            self.proc = subprocess.Popen(self.cmd, stdout=out, stderr=subprocess.STDOUT, env=self.env,
+                                         start_new_session=True)
+        print(f"{self.tag}: rig {self.rig}, scenario {self.scenario}, ROS_DOMAIN_ID {self.env['ROS_DOMAIN_ID']}, "
+              f"logs {self.work}", flush=True)
+        t0 = time.monotonic()
+        while "processes ready" not in self.out_path.read_text(errors="replace"):
+            if self.proc.poll() is not None or time.monotonic() - t0 > timeout_s:
+                print(f"{self.tag}: the graph did not start:\n{self.out_path.read_text(errors='replace')}",
+                      file=sys.stderr)
+                return False
+            time.sleep(0.2)
+        self.ready_s = time.monotonic() - t0
+        return True
+
+    def goal(self, g, timeout_s: float) -> dict:
+        """Send one goal and wait for its result (a dict of the JSON result, exit, wall_s, reset)."""
+        t = time.monotonic()
+        r = subprocess.run([sys.executable, "-m", "mcss_control.cli", "goal", *map(str, g), "--json",
+                            "--timeout", str(timeout_s)], env=self.env, capture_output=True, text=True,
+                           timeout=timeout_s + 30.0)
+        line = next((l for l in reversed(r.stdout.splitlines()) if l.startswith("{")), "")
+        doc = json.loads(line) if line else {"error": (r.stderr or r.stdout).strip().splitlines()[-1:]}
+        doc.update(goal=list(g), exit=r.returncode, wall_s=time.monotonic() - t)
+        if r.returncode != 0:  # another fault latched (the motion's, not the load's): reset and go on
+            rr = subprocess.run([sys.executable, "-m", "mcss_control.cli", "reset"], env=self.env,
+                                capture_output=True, text=True, timeout=60.0)
+            doc["reset"] = (rr.stdout or rr.stderr).strip()
+        print(f"{self.tag}: goal {tuple(g)}: exit {r.returncode}, {doc.get('error_name', '')} "
+              f"{doc.get('error_msg', '')} ({doc['wall_s']:.1f} s)", flush=True)
+        return doc
+
+    def truth_rows(self) -> List[dict]:
+        if not self.truth.exists():
+            return []
+        rows = []
+        for line in self.truth.read_text().splitlines():
+            try:
+                rows.append(json.loads(line))
+            except ValueError:
+                pass  # a line being written
+        return rows
+
+    def stop(self) -> dict:
+        """Stop the graph; the fake rig's final statistics (empty if none)."""
+        if self.proc is not None and self.proc.poll() is None:
+            os.killpg(self.proc.pid, signal.SIGINT)
+            try:
+                self.proc.wait(timeout=60)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        final = [r for r in self.truth_rows() if r.get("event") == "final"]
+        return final[-1] if final else {}
+
+
 def run(args: argparse.Namespace) -> int:
     from mcss_core.config import load_scenario
-    from mcss_core.graph import free_udp_base
 
     scenario = args.scenario or RIG_SCENARIO[args.rig]
     sc = load_scenario(scenario)
     goals = [tuple(g) for g in args.goal] if args.goal else [tuple(sc.goal_m), tuple(sc.start_m)] * 2
     if args.no_goals:
         goals = []
-    env = dict(os.environ)
-    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    env.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(100, 200)))
-    work = args.keep or Path(tempfile.mkdtemp(prefix="mcss-graph-cpu-"))
-    work.mkdir(parents=True, exist_ok=True)
-    truth = work / "truth.jsonl"
-    cmd = [sys.executable, "-m", "mcss_control.cli", "bringup", "--scenario", scenario, "--rig", args.rig,
-           "--udp-base-port", str(free_udp_base()), "--log-dir", str(work / "logs"), "--truth-log", str(truth)]
-    for p in args.param:
-        cmd += ["--param", p]
-    cmd += list(args.bringup_arg)
-    out_path = work / "bringup.out"
-    with open(out_path, "w") as out:
-        proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=env, start_new_session=True)
-    print(f"graph-cpu: rig {args.rig}, scenario {scenario}, ROS_DOMAIN_ID {env['ROS_DOMAIN_ID']}, logs {work}",
-          flush=True)
+    run_ = GraphRun("graph-cpu", scenario, args.rig, args.param, args.bringup_arg, args.keep)
     sampler = None
     results = []
     try:
-        t0 = time.monotonic()
-        while "processes ready" not in out_path.read_text(errors="replace"):
-            if proc.poll() is not None or time.monotonic() - t0 > 180.0:
-                print(f"graph-cpu: the graph did not start:\n{out_path.read_text(errors='replace')}", file=sys.stderr)
-                return 2
-            time.sleep(0.2)
-        ready_s = time.monotonic() - t0
-        pids = children(proc.pid)
-        pids[proc.pid] = "bringup"
+        if not run_.start():
+            return 2
+        pids = children(run_.proc.pid)
+        pids[run_.proc.pid] = "bringup"
         sampler = Sampler(pids).start()
-        print(f"graph-cpu: {len(pids) - 1} processes ready after {ready_s:.1f} s; settling {args.settle:.0f} s, "
+        print(f"graph-cpu: {len(pids) - 1} processes ready after {run_.ready_s:.1f} s; settling {args.settle:.0f} s, "
               f"then {args.idle:.0f} s idle, then {len(goals)} goals", flush=True)
         time.sleep(args.settle)
         sampler.phase = "idle"
         time.sleep(args.idle)
         sampler.phase = "goals"
         for g in goals:
-            t = time.monotonic()
-            r = subprocess.run([sys.executable, "-m", "mcss_control.cli", "goal", *map(str, g), "--json",
-                                "--timeout", str(args.goal_timeout)], env=env, capture_output=True, text=True,
-                               timeout=args.goal_timeout + 30.0)
-            line = next((l for l in reversed(r.stdout.splitlines()) if l.startswith("{")), "")
-            doc = json.loads(line) if line else {"error": (r.stderr or r.stdout).strip().splitlines()[-1:]}
-            doc.update(goal=list(g), exit=r.returncode, wall_s=time.monotonic() - t)
-            results.append(doc)
-            if r.returncode != 0:  # another fault latched (the motion's, not the load's): reset and go on
-                rr = subprocess.run([sys.executable, "-m", "mcss_control.cli", "reset"], env=env, capture_output=True,
-                                    text=True, timeout=60.0)
-                doc["reset"] = (rr.stdout or rr.stderr).strip()
-            print(f"graph-cpu: goal {g}: exit {r.returncode}, {doc.get('error_name', '')} {doc.get('error_msg', '')}"
-                  f" ({doc['wall_s']:.1f} s)", flush=True)
+            results.append(run_.goal(g, args.goal_timeout))
         sampler.phase = "done"
     finally:
         if sampler is not None:
             sampler.stop()
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGINT)
-            try:
-                proc.wait(timeout=60)
-            except subprocess.TimeoutExpired:
-                os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
-    final = {}
-    if truth.exists():
-        for line in truth.read_text().splitlines():
-            if '"final"' in line:
-                final = json.loads(line)
+        final = run_.stop()
     s = summarise(sampler.windows)
-    s.update(rig=args.rig, scenario=scenario, goals=results, ready_s=ready_s,
+    s.update(rig=args.rig, scenario=scenario, goals=results, ready_s=run_.ready_s,
              fake_rig={k: final.get(k) for k in ("wall_s", "rig_time_s", "slipped_s", "max_catch_up_steps")})
     _print(s)
     if args.json:
