@@ -141,6 +141,34 @@ def test_a_second_goal_after_the_cancel_works(graph):
     assert truth.samples_outside_limits == 0 and truth.collision_samples == 0
 
 
+def test_mcss_status_reports_the_graph(graph):
+    """`mcss status --json` (the operator's snapshot, issue 18): every node of the graph, the supervisor's
+    state, the tensions at the rig's level, the object at the goal just reached, that goal as the last
+    planned one and the local planner's last event; and exit 2 with a message where there is no graph."""
+    import json
+    import os
+    import subprocess
+
+    r = subprocess.run([sys.executable, "-m", "mcss_control.cli", "status", "--json", "--wait", "3"],
+                       capture_output=True, text=True, timeout=60, env=dict(os.environ))
+    assert r.returncode == 0, r.stderr
+    doc = json.loads(r.stdout.strip().splitlines()[-1])
+    names = {n.rsplit("/", 1)[-1] for n in doc["nodes"]}
+    assert {"supervisor", "mission", "coordinator", "local_planner", "global_planner", "object_tracker",
+            "obstacle_tracker"} <= names, doc["nodes"]
+    assert doc["state"] in ("IDLE", "HOLDING") and doc["faults"] == [], doc
+    assert "mcss/supervisor" in doc["checks"], doc["checks"]
+    assert len(doc["tensions_n"]) == 3 and all(doc["tensions_valid"])
+    assert np.all(np.abs(np.array(doc["tensions_n"]) - SC.rig.tension_target_n) < 0.15 * SC.rig.tension_target_n)
+    np.testing.assert_allclose(doc["object_m"], SC.goal_m, atol=0.06)
+    np.testing.assert_allclose(doc["last_goal_m"], SC.goal_m, atol=1e-6)
+    assert doc["last_decision"]["event"] == "finished" and doc["last_decision"]["reason"] == "reached"
+    elsewhere = dict(os.environ, ROS_DOMAIN_ID=str((int(os.environ.get("ROS_DOMAIN_ID", "0")) + 17) % 200))
+    r = subprocess.run([sys.executable, "-m", "mcss_control.cli", "status", "--wait", "1"],
+                       capture_output=True, text=True, timeout=60, env=elsewhere)
+    assert r.returncode == 2 and "no system_status" in r.stderr, (r.returncode, r.stderr)
+
+
 def test_clean_stop_no_out_of_limit_command_and_a_readable_recording(graph):
     g, client = graph
     client.close()

@@ -44,7 +44,8 @@ TOPICS: Mapping[str, Tuple[str, QosSpec, str]] = {
     "object_state": ("mcss_msgs/ObjectState", _SENSOR, "object position and velocity (object tracker)"),
     "global_path": ("nav_msgs/Path", _LATCHED, "the last planned global path (time-law samples)"),
     "object_setpoint": ("mcss_msgs/ObjectSetpoint", _CMD, "object reference at the control rate"),
-    "local_planner/decision": ("mcss_msgs/LocalPlannerDecision", _SENSOR,
+    # transient-local: a late joiner (`mcss status`, RViz) gets the last decisions, at rest the FINISHED one
+    "local_planner/decision": ("mcss_msgs/LocalPlannerDecision", QosSpec("reliable", "transient_local", 10),
                                "what the local planner did: IDWA decision per step, motion events"),
     "robot_<k>/joint_command": ("sensor_msgs/JointState", _CMD,
                                 "target joint angles (position, rad) and max joint speeds (velocity, rad/s)"),

@@ -1,4 +1,4 @@
-"""`mcss bringup | goal | echo | record`: run the graph and talk to it (architecture §5).
+"""`mcss bringup | goal | reset | stop | status | echo | record`: run the graph and talk to it (architecture §5).
 
 bringup is pure process management (:mod:`mcss_control.cli.bringup`); goal, echo and record speak ROS and
 live in :mod:`mcss_control.cli.ros_tools` (imported only when used).
@@ -63,6 +63,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         t = sub.add_parser(service, help=help_, description=help_ + ". Exit 0: done; 1: refused; 2: no supervisor.")
         t.add_argument("--namespace", default="mcss")
         t.set_defaults(handler=lambda a, s=service: _ros_tool("trigger", argparse.Namespace(**vars(a), service=s)))
+
+    st = sub.add_parser("status", help="one snapshot of the graph: nodes, supervisor state and faults, "
+                                       "tensions, object, last goal, the local planner's last decision",
+                        description="One snapshot of the running graph. Exit 0: a supervisor answered; 2: none.")
+    st.add_argument("--namespace", default="mcss")
+    st.add_argument("--wait", type=float, default=2.0, help="seconds to gather the topics (default 2)")
+    st.add_argument("--json", action="store_true", help="print the snapshot as one JSON line")
+    st.set_defaults(handler=lambda a: _ros_tool("status", a))
 
     e = sub.add_parser("echo", help="print a topic of the graph (tensions, system_status, ...)")
     e.add_argument("topic", help="tensions | expected_tensions | object_state | object_setpoint | system_status "

@@ -123,6 +123,91 @@ def trigger(args) -> int:
         _close(node)
 
 
+def status(args) -> int:
+    """``mcss status``: one snapshot of the graph, gathered for ``--wait`` seconds: the nodes present in the
+    namespace, the supervisor's state and faults (latched system_status), its diagnostic checks, the latest
+    tensions, the object's position, the last global path's end (the current or last goal) and the local
+    planner's last decision. Exit 0 with a supervisor, 2 without one (nothing else to report on)."""
+    from diagnostic_msgs.msg import DiagnosticArray
+    from mcss_msgs.msg import CableTensions, LocalPlannerDecision, ObjectState, SystemStatus
+    from nav_msgs.msg import Path as PathMsg
+
+    ns = "/" + args.namespace.strip("/")
+    node = _node("mcss_status", args.namespace)
+    got = {}
+
+    def keep(key):
+        return lambda m: got.__setitem__(key, m)
+
+    node.create_subscription(SystemStatus, "system_status", keep("status"), _qos("system_status"))
+    node.create_subscription(CableTensions, "tensions", keep("tensions"), _qos("tensions"))
+    node.create_subscription(ObjectState, "object_state", keep("object"), _qos("object_state"))
+    node.create_subscription(PathMsg, "global_path", keep("path"), _qos("global_path"))
+    node.create_subscription(LocalPlannerDecision, "local_planner/decision", keep("decision"),
+                             _qos("local_planner/decision"))
+    checks = {}
+
+    def on_diag(m):
+        for st in m.status:
+            if st.name.startswith("mcss/"):
+                lvl = st.level if isinstance(st.level, int) else int.from_bytes(st.level, "little")
+                checks[st.name] = {"level": ("OK", "WARN", "ERROR", "STALE")[min(lvl, 3)], "message": st.message}
+
+    node.create_subscription(DiagnosticArray, "/diagnostics", on_diag, _qos("/diagnostics"))
+    deadline = time.monotonic() + args.wait
+    try:
+        _spin_while(node, lambda: rclpy.ok() and time.monotonic() < deadline)
+        nodes = sorted(f"{n_ns.rstrip('/')}/{n}" for n, n_ns in node.get_node_names_and_namespaces()
+                       if (n_ns == ns or n_ns.startswith(ns + "/")) and n != "mcss_status")
+    finally:
+        _close(node)
+    doc = {"namespace": ns, "nodes": nodes}
+    st = got.get("status")
+    doc["state"] = st.state_name if st else None
+    doc["faults"] = list(st.active_faults) if st else []
+    doc["message"] = st.message if st else ""
+    doc["checks"] = dict(sorted(checks.items()))
+    t = got.get("tensions")
+    doc["tensions_n"] = [float(v) for v in t.tensions_n] if t else []
+    doc["tensions_valid"] = [bool(v) for v in t.valid] if t else []
+    o = got.get("object")
+    doc["object_m"] = list(cv.xyz(o.position)) if o else None
+    p = got.get("path")
+    doc["last_goal_m"] = list(cv.xyz(p.poses[-1].pose.position)) if p and p.poses else None
+    d = got.get("decision")
+    doc["last_decision"] = None if d is None else {
+        "event": ("step", "started", "finished", "path_refused")[d.event] if d.event < 4 else int(d.event),
+        "reason": d.reason, "t_s": d.t_s, "feasible": bool(d.feasible), "n_tracked": int(d.n_tracked),
+        "collision_predicted": bool(d.collision_predicted)}
+    if args.json:
+        print(json.dumps(to_plain(doc)), flush=True)
+    else:
+        print(f"graph {ns}: {len(nodes)} nodes: {', '.join(nodes) or 'none'}")
+        print(f"supervisor: {doc['state'] or 'no system_status (no supervisor?)'}"
+              + (f"; faults: {', '.join(doc['faults'])}" if doc["faults"] else "") +
+              (f"; {doc['message']}" if doc["message"] else ""))
+        for name, c in doc["checks"].items():
+            print(f"  {c['level']:5s} {name}: {c['message']}")
+        if doc["tensions_n"]:
+            print("tensions [N]: " + "  ".join(f"{v:.2f}{'' if ok else '!'}" for v, ok in
+                                                 zip(doc["tensions_n"], doc["tensions_valid"])))
+        if doc["object_m"]:
+            print("object [m]: " + ", ".join(f"{v:.3f}" for v in doc["object_m"]))
+        if doc["last_goal_m"]:
+            print("last planned goal [m]: " + ", ".join(f"{v:.3f}" for v in doc["last_goal_m"]))
+        if d is not None:
+            ld = doc["last_decision"]
+            print(f"local planner: last {ld['event']}{' (' + ld['reason'] + ')' if ld['reason'] else ''} at "
+                  f"t = {ld['t_s']:.1f} s, tracking {ld['n_tracked']} moving obstacle(s)")
+        if doc["faults"]:
+            print("to clear the faults once their cause is gone: mcss reset")
+    if st is None:
+        print(f"mcss status: error: no system_status in {ns} within {args.wait} s (is `mcss bringup` running?)",
+              file=sys.stderr)
+        return 2
+    return 0
+
+
 def goal(args) -> int:
     from mcss_msgs.action import MoveObject
 
