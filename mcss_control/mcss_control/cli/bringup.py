@@ -2,9 +2,9 @@
 
 Pure process management (no rclpy): one process per node, each started like ``ros2 run`` would (the
 node's module with ``--ros-args``, the namespace, the params file and the command line's overrides), a
-log file per process, and a clean stop of all of them on Ctrl-C / SIGTERM (SIGINT to every child, then
-SIGTERM after ``stop_timeout_s``, SIGKILL after twice that). ``ros2 launch mcss_control
-bringup.launch.py`` starts the same graph from the same params file on a real Jazzy install.
+log file per process, and a clean stop of all of them on Ctrl-C / SIGTERM (SIGINT to every child in the
+reverse order of the start, then SIGTERM after ``stop_timeout_s``, SIGKILL after twice that).
+``ros2 launch mcss_control bringup.launch.py`` starts the same graph from the same params file on a real Jazzy install.
 
 Start-up: the command waits until every process has logged its ready line (the word ``ready``); a
 process that exits during start-up stops the whole graph with its last error line (exit 2). A process
@@ -116,6 +116,10 @@ def _tail(path: Path, n: int = 3) -> str:
     return " | ".join(lines[-n:])
 
 
+#: how long the ordered SIGINT of `Graph.stop` waits for one process before it goes on to the next (s)
+ORDERED_STOP_S = 2.0
+
+
 @dataclass
 class Graph:
     """Start, watch and stop a list of processes (see the module docstring)."""
@@ -163,7 +167,19 @@ class Graph:
         return dead
 
     def stop(self) -> Dict[str, Optional[int]]:
-        """SIGINT to every process group, then SIGTERM, then SIGKILL; returns the exit codes."""
+        """SIGINT to every process group in the reverse order of the start (the supervisor and the mission
+        first, the drivers and the fake rig last: stopped together, the supervisor used to log stale-stream
+        faults of the drivers it outlived), each given up to ``ORDERED_STOP_S`` to exit before the next;
+        then SIGTERM, then SIGKILL to what is left; returns the exit codes."""
+        for r in reversed(self.running):
+            if r.proc.poll() is None:
+                try:
+                    os.killpg(r.proc.pid, signal.SIGINT)
+                except ProcessLookupError:
+                    continue
+                deadline = time.monotonic() + ORDERED_STOP_S
+                while time.monotonic() < deadline and r.proc.poll() is None:
+                    time.sleep(0.02)
         for sig, wait in ((signal.SIGINT, self.stop_timeout_s), (signal.SIGTERM, self.stop_timeout_s),
                           (signal.SIGKILL, self.stop_timeout_s)):
             alive = [r for r in self.running if r.proc.poll() is None]
