@@ -20,7 +20,6 @@ from typing import Dict, List
 
 import numpy as np
 
-RIG_SCENARIO = {"paper_sim": "scenario1", "lab_rig": "lab"}
 DEFAULT_GOALS = {
     "scenario1": [(0.0, -2.0, 3.0), (0.5, -1.0, 3.0), (0.0, -2.5, 3.0), (-0.5, -1.0, 3.0), (0.0, -1.5, 2.5),
                   (0.5, -2.0, 3.5), (0.0, -1.0, 3.5), (0.0, -2.0, 3.0), (0.5, -1.0, 3.0), (0.0, -2.0, 3.0)],
@@ -30,19 +29,12 @@ DEFAULT_GOALS = {
 
 
 def register(b: argparse._SubParsersAction) -> None:
+    from mcss_control.cli.bench_graph_cpu import add_run_arguments
+
     q = b.add_parser("goals", help="goal after goal on one graph: tensions at rest and in motion (fake rig)",
                      description=__doc__.split("\n\n")[0])
-    q.add_argument("--rig", default="paper_sim", choices=sorted(RIG_SCENARIO),
-                   help="paper_sim (scenario1) or lab_rig (the lab scenario)")
-    q.add_argument("--scenario", default=None, help="scenario (default: the rig's: scenario1 / lab)")
-    q.add_argument("--goal", type=float, nargs=3, action="append", default=None, metavar=("X", "Y", "Z"),
-                   help="a goal (repeatable; default: the scenario's list, see the module docstring)")
+    add_run_arguments(q, "the scenario's list, see the module docstring")
     q.add_argument("--settle", type=float, default=10.0, help="seconds after ready before the first goal")
-    q.add_argument("--goal-timeout", type=float, default=240.0, help="seconds per goal before giving up")
-    q.add_argument("--param", "-p", action="append", default=[], metavar="NAME:=VALUE",
-                   help="passed to mcss bringup (repeatable)")
-    q.add_argument("--json", type=Path, default=None, help="also write the figures as JSON to this file")
-    q.add_argument("--keep", type=Path, default=None, help="keep the logs in this folder (default: a temp folder)")
 
 
 def _states(rows: List[dict]) -> List[dict]:
@@ -52,7 +44,7 @@ def _states(rows: List[dict]) -> List[dict]:
 def run(args: argparse.Namespace) -> int:
     import time
 
-    from mcss_control.cli.bench_graph_cpu import GraphRun
+    from mcss_control.cli.bench_graph_cpu import RIG_SCENARIO, GraphRun
     from mcss_core.config import load_scenario
 
     scenario = args.scenario or RIG_SCENARIO[args.rig]

@@ -35,23 +35,29 @@ RIG_SCENARIO = {"paper_sim": "scenario1", "lab_rig": "lab"}
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
 
-def register(b: argparse._SubParsersAction) -> None:
-    q = b.add_parser("graph-cpu", help="the graph's CPU per process on the fake rig, idle and over goals",
-                     description=__doc__.split("\n\n")[0])
+def add_run_arguments(q: argparse.ArgumentParser, goal_help: str) -> None:
+    """The options of a benchmark on a running graph (``GraphRun``): rig, scenario, goals, goal timeout,
+    bringup parameters, JSON output, log folder."""
     q.add_argument("--rig", default="paper_sim", choices=sorted(RIG_SCENARIO),
                    help="paper_sim (scenario1) or lab_rig (the lab scenario)")
     q.add_argument("--scenario", default=None, help="scenario (default: the rig's: scenario1 / lab)")
-    q.add_argument("--settle", type=float, default=15.0, help="seconds after ready before measuring (default 15)")
-    q.add_argument("--idle", type=float, default=30.0, help="seconds of idle measurement (default 30)")
     q.add_argument("--goal", type=float, nargs=3, action="append", default=None, metavar=("X", "Y", "Z"),
-                   help="a goal (repeatable; default: the scenario's goal, start, goal, start)")
-    q.add_argument("--no-goals", action="store_true", help="measure idle only")
+                   help=f"a goal (repeatable; default: {goal_help})")
     q.add_argument("--goal-timeout", type=float, default=240.0, help="seconds per goal before giving up")
     q.add_argument("--param", "-p", action="append", default=[], metavar="NAME:=VALUE",
                    help="passed to mcss bringup (repeatable)")
-    q.add_argument("--bringup-arg", action="append", default=[], help="extra argument for mcss bringup (repeatable)")
     q.add_argument("--json", type=Path, default=None, help="also write the figures as JSON to this file")
     q.add_argument("--keep", type=Path, default=None, help="keep the logs in this folder (default: a temp folder)")
+
+
+def register(b: argparse._SubParsersAction) -> None:
+    q = b.add_parser("graph-cpu", help="the graph's CPU per process on the fake rig, idle and over goals",
+                     description=__doc__.split("\n\n")[0])
+    add_run_arguments(q, "the scenario's goal, start, goal, start")
+    q.add_argument("--settle", type=float, default=15.0, help="seconds after ready before measuring (default 15)")
+    q.add_argument("--idle", type=float, default=30.0, help="seconds of idle measurement (default 30)")
+    q.add_argument("--no-goals", action="store_true", help="measure idle only")
+    q.add_argument("--bringup-arg", action="append", default=[], help="extra argument for mcss bringup (repeatable)")
 
 
 # --------------------------------------------------------------------------------------------------
