@@ -7,7 +7,7 @@ CommandInterpolator: straight-line object setpoints at 10 Hz along the paper's p
 ((0, 2, 1) → (0, −2, 3) → (0.5, −1, 3) → (0, −2, 3) → (0.5, −1, 3)), joint commands at 50 Hz with the
 drivers' 0.5 rad/s speed cap, physics at 100 Hz. Prints, per leg and per level_weight value, the range
 of the emulated (physical, equilibrium) tensions in motion, the tensions at the leg's end and the
-largest joint step of a setpoint. It is how the tension creep without the level term (40 -> 59 N) and
+largest joint step of a setpoint. It is how the tension creep without the level term (45 -> 69 N) and
 the level term's effect were measured (see the OnlineCoordinator docstring).
 """
 from __future__ import annotations

@@ -107,7 +107,7 @@ def test_a_slack_cable_carries_nothing_and_the_object_hangs_on_the_others(scenar
     L = rig.cable.length_m
     ends = np.array(placement.ends_m)
     A = np.asarray(placement.attachment_m)
-    ends[0] = A + 0.8 * (ends[0] - A)  # robot 0's end 1 m closer to the object
+    ends[0] = A + 0.5 * (ends[0] - A)  # robot 0's end 2.5 m closer to the object
     hp = fd.hanging_point(ends, L)
     assert hp.ok and list(hp.taut) == [False, True, True]
     assert hp.attachment_m[2] < A[2]  # it hangs lower, on two cables

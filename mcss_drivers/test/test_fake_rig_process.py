@@ -91,7 +91,7 @@ def test_the_pump_serves_driver_cores_over_loopback_udp(udp_base, tmp_path):
         np.testing.assert_allclose(first.angles_rad, q0[1], atol=1e-9)  # at rest where the rig started
         assert card.send(drv.heartbeat(0.0))
         assert card.send(drv.command(target, [0.2, 0.2, 0.2]).frame)
-        assert drv.command(q0[1] + np.array([0.0, 0.0, 1.0])).frame is None  # outside: never sent
+        assert drv.command(np.array([q0[1][0], q0[1][1], 0.5])).frame is None  # φ3 > 0, outside: never sent
         states, tensions = [], []
         deadline = time.monotonic() + 10.0
         while time.monotonic() < deadline:
@@ -183,7 +183,7 @@ def test_the_executable_prints_ready_and_its_statistics_on_a_signal(udp_base, si
     assert all(c["out_of_limit_commands"] == 0 for c in stats["cards"])
     assert stats["wall_s"] >= 0.5 and stats["rig_time_s"] > 0.0 and stats["steps"] > 0
     assert stats["tension_left_limits"] is False
-    assert stats["tension_min_n"] == pytest.approx(40.0, abs=0.5)  # physical, the rig's level: no sensor noise
+    assert stats["tension_min_n"] == pytest.approx(45.0, abs=0.5)  # physical, the rig's level: no sensor noise
 
 
 @pytest.mark.parametrize("args,words", [
