@@ -106,7 +106,7 @@ def _mean_tension_along(c, legs, step_m=0.04):
 
 def test_the_level_term_keeps_the_tension_level_from_creeping():
     """Var(T)/T̄² ignores the level: with continuity alone (level_weight 0) the formation spreads along the
-    paper's path and the level creeps (45 N -> 69 N); with the rig's level term it stays at the rig's
+    paper's path and the level creeps (40 N -> 60 N); with the rig's level term it stays at the rig's
     tension target (spec §15.1), and the joints still move smoothly."""
     legs = [SC.start_m, SC.goal_m, (0.5, -1.0, 3.0), SC.goal_m]
     target = RIG.tension_target_n

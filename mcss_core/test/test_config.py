@@ -244,7 +244,7 @@ def test_tension_target_and_band():
     """The shipped rigs' levels at rest (spec §15.1), the band with its margin, the default when a rig file
     has none (cables 30° from vertical), and the target scaled with the robot count (same cable angle)."""
     sim, lab = load_rig("paper_sim"), load_rig("lab_rig")
-    assert (sim.tension_target_n, lab.tension_target_n) == (45.0, 9.0)
+    assert (sim.tension_target_n, lab.tension_target_n) == (40.0, 8.0)
     assert sim.tension_band_n == pytest.approx((14.5, 90.5)) and lab.tension_band_n == pytest.approx((2.45, 18.05))
     d = _rig_dict()
     del d["tension_target_n"], d["tension_band_margin"]
@@ -252,7 +252,7 @@ def test_tension_target_and_band():
     assert r.tension_target_n == pytest.approx(10.0 * 9.81 / 3 / np.cos(np.radians(30.0)))
     assert r.tension_band_margin == 0.1
     assert rig_from_dict(rig_to_dict(sim)) == sim
-    assert sim.with_robot_count(4).tension_target_n == pytest.approx(33.75)
+    assert sim.with_robot_count(4).tension_target_n == pytest.approx(30.0)
 
 
 @pytest.mark.parametrize("ext", [".yaml", ".json"])

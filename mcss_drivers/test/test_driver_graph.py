@@ -191,12 +191,12 @@ def test_tensions_aggregate_valid_within_limits_at_rest(graph):
     assert (m.min_n, m.max_n) == (5.0, 100.0)
     t = np.array(m.tensions_n)
     assert np.all((t >= m.min_n) & (t <= m.max_n)), t
-    np.testing.assert_allclose(t, 45.0, atol=1.5)  # paper_sim at its tension target 45 N (sensor noise 0.2 N)
+    np.testing.assert_allclose(t, 40.0, atol=1.5)  # paper_sim at its tension target 40 N (sensor noise 0.2 N)
     assert p.spin_until(lambda: all(p.cable[k] for k in range(1, N + 1)), START_TIMEOUT_S)  # discovery
     for k in range(1, N + 1):
         one = p.cable[k][-1]
         assert len(one.tensions_n) == 1 and len(one.valid) == 1 and one.valid[0]
-        assert abs(one.tensions_n[0] - 45.0) < 1.5
+        assert abs(one.tensions_n[0] - 40.0) < 1.5
 
 
 def test_object_state_near_the_start(graph, scenario):

@@ -183,7 +183,7 @@ def test_the_executable_prints_ready_and_its_statistics_on_a_signal(udp_base, si
     assert all(c["out_of_limit_commands"] == 0 for c in stats["cards"])
     assert stats["wall_s"] >= 0.5 and stats["rig_time_s"] > 0.0 and stats["steps"] > 0
     assert stats["tension_left_limits"] is False
-    assert stats["tension_min_n"] == pytest.approx(45.0, abs=0.5)  # physical, the rig's level: no sensor noise
+    assert stats["tension_min_n"] == pytest.approx(40.0, abs=0.5)  # physical, the rig's level: no sensor noise
 
 
 @pytest.mark.parametrize("args,words", [

@@ -31,13 +31,13 @@ moment, so the ends are solved per setpoint:
   continuity weight 100× heavier, and refused ('discontinuous', UNREACHABLE) if that still jumps.
 * Tension level (spec §15.1): Var(T)/T̄² is blind to the level, so with continuity alone the formation
   keeps whatever spread it has and drifts (closed loop FakeRig + this coordinator, no ROS, the paper's
-  path and back twice, ``mcss_control/benchmarks/bench_closed_loop.py``: 45 N -> 69 N at rest, and on
+  path and back twice, ``mcss_control/benchmarks/bench_closed_loop.py``: 40 N -> 59 N at rest, and on
   the graph later goals ran at 65-106 N, where servo transients crossed T_max). The placement problem
   carries the rig's ``tension_target_n`` with the level term w_T (T̄ − T_ref)²/T_ref²
   (``level_weight``, default ``statics.DEFAULT_LEVEL_WEIGHT`` = 1 [DESIGN CHOICE]), so the formation's
   drop h is held at the target's while continuity still shapes the layout. Same bench, level_weight
-  0 / 0.1 / 1 / 10: physical tensions in motion 41-72 / 38-51 / 41-51 / 40-51 N, at rest 69 / 45 / 45 /
-  45 N, largest joint step 0.06-0.07 rad. (It replaced ``nominal_pull``, a pull toward a from-scratch
+  0 / 0.1 / 1 / 10: physical tensions in motion 35-60 / 28-57 / 34-51 / 28-60 N, at rest 59 / 40 / 40 /
+  40 N, largest joint step 0.15 / 0.05 / 0.08 / 0.05 rad. (It replaced ``nominal_pull``, a pull toward a from-scratch
   formation: the level held in pure placement, but the whole formation changed shape while the servos
   lagged and the physical tensions swung down to -5 N.)
 * Max joint speeds for the motion cards: ``speed_margin`` · |Δφ| / Δt per joint, at least

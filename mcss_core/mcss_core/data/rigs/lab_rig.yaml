@@ -33,5 +33,5 @@ tension_limits_n: [0.5, 20.0]       # N; [T_min, T_max] (DESIGN CHOICE, spec §1
 robot_end_radius_m: 0.03            # m; r_e (DESIGN CHOICE)
 safety_margin_m: 0.01               # m; s_th (DESIGN CHOICE, spec §10.7 lab D_C = 0.07 + 0.01)
 min_robot_separation_m: 0.2         # m; d_safe in the lab (DESIGN CHOICE, spec §1.2)
-tension_target_n: 9.0               # N; level at rest, cables 43° from vertical (DESIGN CHOICE, spec §15.1)
+tension_target_n: 8.0               # N; level at rest, cables 35° from vertical (DESIGN CHOICE, spec §15.1)
 tension_band_margin: 0.1            # motion band: 10 % of T_max - T_min clear of each limit (DESIGN CHOICE, issue 17)
