@@ -19,6 +19,7 @@ value). ``--profile trapezoid --legs goals --target 40 45 50 60`` compares level
 from __future__ import annotations
 
 import argparse
+import dataclasses
 
 import numpy as np
 
@@ -54,8 +55,6 @@ def leg_points(a, b, speed_mps: float, profile: str, dt_s: float):
 
 def run(level_weight: float, speed_mps: float, dt_s: float = 0.1, profile: str = "constant", legs: str = "paper",
         target_n=None) -> None:
-    import dataclasses
-
     sc = load_scenario("scenario1")
     if target_n is not None:
         sc = dataclasses.replace(sc, rig=dataclasses.replace(sc.rig, tension_target_n=float(target_n)))

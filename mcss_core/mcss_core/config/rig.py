@@ -207,6 +207,13 @@ DEFAULT_TARGET_CABLE_ANGLE_RAD = math.radians(30.0)
 DEFAULT_TENSION_BAND_MARGIN = 0.1
 
 
+def tension_band(tension_limits_n, margin: float) -> Tuple[float, float]:
+    """[T_min, T_max] with ``margin`` of its width clear of each limit."""
+    tmin, tmax = tension_limits_n
+    m = margin * (tmax - tmin)
+    return (tmin + m, tmax - m)
+
+
 def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_end_radius_m, safety_margin_m,
               min_robot_separation_m, src: str, path: str, tension_target_n=None,
               tension_band_margin=DEFAULT_TENSION_BAND_MARGIN) -> Dict[str, Any]:
@@ -248,7 +255,7 @@ def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_en
     if not margin < 0.5:
         raise fail(src, mp, f"expected a fraction of the band's width below 0.5, got {margin!r}")
     out["tension_band_margin"] = margin
-    lo, hi = tmin + margin * (tmax - tmin), tmax - margin * (tmax - tmin)
+    lo, hi = tension_band((tmin, tmax), margin)
     floor = obj.mass_kg * out["gravity_mps2"] / len(robots_l)  # vertical cables: the lowest level there is
     tt = field_key(path, "tension_target_n")
     if tension_target_n is None:
@@ -347,9 +354,7 @@ class RigConfig:
     def tension_band_n(self) -> Tuple[float, float]:
         """The band tensions keep in motion: [T_min, T_max] with ``tension_band_margin`` of its width clear
         of each limit (spec §15.1; issue 17)."""
-        tmin, tmax = self.tension_limits_n
-        m = self.tension_band_margin * (tmax - tmin)
-        return (tmin + m, tmax - m)
+        return tension_band(self.tension_limits_n, self.tension_band_margin)
 
     @property
     def object_clearance_m(self) -> float:

@@ -228,17 +228,13 @@ def solve_batch(prob: AnchorProblem, A, f, prev=None, w_c=0.0, x_init=None, mult
                obj=np.full(M, np.inf), res=np.full(M, np.nan), psi=np.full((M, n), np.nan),
                beta=np.full((M, n), np.nan), x=np.full((M, nv), np.nan))
     todo = np.nonzero(_prefilter(prob, A))[0]
-    starts = []
-    if x_init is not None:
-        starts.append(np.asarray(x_init, float))
-    for beta, off in (_STARTS if multistart else _STARTS[:1]):
-        starts.append((beta, off))
-    if prob.level_on:
-        # next to the spec's guess, the same at the cables' elevation of the target level (T̄ = m g L /
-        # (n h), spec §15.1): from β = 60° the iterate can stall on a reach boundary on its way to the
-        # level. Second, not first: from the level's elevation the from-scratch formation put paper_sim's
-        # robot 1 over its base axis at scenario 1's start, its base joint then ran into its ±π margin
-        starts.insert(len(starts) - (len(_STARTS) if multistart else 1) + 1, (level_elevation_rad(prob), 0.0))
+    # next to the spec's guess, with the level term, the same at the cables' elevation of the target level
+    # (T̄ = m g L / (n h), spec §15.1): from β = 60° the iterate can stall on a reach boundary on its way to
+    # the level. Second, not first: from the level's elevation the from-scratch formation put paper_sim's
+    # robot 1 over its base axis at scenario 1's start, its base joint then ran into its ±π margin
+    level = [(level_elevation_rad(prob), 0.0)] if prob.level_on else []
+    starts = [] if x_init is None else [np.asarray(x_init, float)]
+    starts += list(_STARTS[:1]) + level + (list(_STARTS[1:]) if multistart else [])
     starts.extend(np.asarray(s_, float) for s_ in extra_starts)
     done = np.zeros(M, dtype=bool)
     feasible = np.zeros(M, dtype=bool)
