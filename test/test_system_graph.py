@@ -144,12 +144,13 @@ def test_a_second_goal_after_the_cancel_works(graph):
 def test_mcss_status_reports_the_graph(graph):
     """`mcss status --json` (the operator's snapshot, issue 18): every node of the graph, the supervisor's
     state, the tensions at the rig's level, the object at the goal just reached, that goal as the last
-    planned one and the local planner's last event; and exit 2 with a message where there is no graph."""
+    planned one and the local planner's last event; and exit 2 with a message where there is no graph. The
+    8 s wait: in a clean-clone run a fresh process had not yet discovered two of the nodes after 3 s."""
     import json
     import os
     import subprocess
 
-    r = subprocess.run([sys.executable, "-m", "mcss_control.cli", "status", "--json", "--wait", "3"],
+    r = subprocess.run([sys.executable, "-m", "mcss_control.cli", "status", "--json", "--wait", "8"],
                        capture_output=True, text=True, timeout=60, env=dict(os.environ))
     assert r.returncode == 0, r.stderr
     doc = json.loads(r.stdout.strip().splitlines()[-1])
