@@ -237,6 +237,30 @@ def test_servo_respects_the_acceleration_limit(order):
     np.testing.assert_allclose(c.joints_rad, target, atol=2e-3)
 
 
+def test_servo_in_its_linear_range_is_the_linear_servo():
+    """A joint tracking a moving target well inside the speed and acceleration limits follows the
+    linear servo exactly: the brake toward the target acts only where a limit does. (It used to clamp
+    |q̇| to sqrt(2 a_max |q − q*|) whenever the joint moved toward its target, so each time a lagging
+    joint caught up with a moving target it braked at up to a_max in one step: on the fake rig the
+    payload's acceleration jumped to 1.4 m/s² for one physics step and a tension by 20 N.) The second-order
+    servo only: the first-order one jumps its speed at every command step, which the limit always clips."""
+    limited = card(max_speed_radps=1.0, max_accel_radps2=1.0)
+    linear = card(max_speed_radps=1.0, max_accel_radps2=None)
+    worst = 0.0
+    for i in range(300):  # a 50 Hz staircase ramp out and back (±0.05 rad/s) and a hold: the lag changes sign
+        t = i * 0.02
+        ramp = 0.05 * (t if t < 2.0 else max(0.0, 4.0 - t))
+        cmd = p.JointCommand(tuple(Q0 + np.array([ramp, -ramp, 0.5 * ramp])), (1.0, 1.0, 1.0))
+        for c in (limited, linear):
+            c.apply_command(cmd)
+        for _ in range(2):
+            limited.step(0.01)
+            linear.step(0.01)
+            worst = max(worst, float(np.max(np.abs(limited.joints_rad - linear.joints_rad))))
+    assert worst == 0.0, worst
+    np.testing.assert_allclose(limited.joints_rad, Q0, atol=1e-4)
+
+
 @pytest.mark.parametrize("damping", [1.0, 0.3])
 def test_card_enforces_joint_limits_and_counts_out_of_limit_commands(damping):
     c = card(damping_ratio=damping, max_speed_radps=3.0)

@@ -6,7 +6,10 @@ A joint servo per joint toward the commanded angle, second order by default (cri
 natural frequency ω_n: q̈ = ω_n²(q* − q) − 2ζω_n q̇) or first order (q̇ = ω_n (q* − q)), with the joint
 speed limited to min(commanded max speed, card max speed) and the joint acceleration to the card's
 limit a_max, braking in time (|q̇| ≤ sqrt(2 a_max |q* − q|) toward the target), so a step command does
-not throw the payload. Sub-steps of at most ``max_substep_s``: unlimited ones are exact (the
+not throw the payload. The limits and the brake act only outside the servo's linear range: a sub-step
+whose exact linear step keeps the speed and the acceleration within the limits is that step (braking
+there made every lagging joint that caught up with a moving target brake at up to a_max in one step:
+a one-step payload acceleration of 1.4 m/s² on paper_sim). Sub-steps of at most ``max_substep_s``: unlimited ones are exact (the
 exponential / the state-transition matrix exp(A h) of the linear servo), limited ones move with
 constant acceleration. Joint limits are enforced on the card: a command outside them is counted
 (``out_of_limit_commands``) and its target clipped to the limits, and the integrated joint is stopped
@@ -235,24 +238,30 @@ class FakeMotionCard(StreamingDevice):
                 v_new = (q_new - q) / h
             else:  # exact step of the linear servo (state-transition matrix)
                 q_new, v_new = tgt + p00 * e + p01 * v, p10 * e + p11 * v
-            v_des = v_new
-            if v_des > vmax or v_des < -vmax:  # speed limit
-                v_des = vmax if v_des > vmax else -vmax
-            if v_des * e < 0.0:  # toward the target: brake in time, |v| ≤ sqrt(2 a_max |e|)
-                v_brake = math.sqrt(2.0 * self.max_accel_radps2 * abs(e))
-                if abs(v_des) > v_brake:
-                    v_des = math.copysign(v_brake, v_des)
-            dv = v_des - v
-            if dv > dv_max or dv < -dv_max:  # acceleration limit
-                v_des = v + (dv_max if dv > 0.0 else -dv_max)
-            if v_des != v_new:  # limited: constant acceleration over the sub-step
-                v_new = v_des
-                q_new = q + 0.5 * (v + v_new) * h
+            if -vmax <= v_new <= vmax and -dv_max <= v_new - v <= dv_max:
+                pass  # the linear range: the servo's own step, no limit acts (the brake neither)
+            else:
+                q_new, v_new = self._limited(q, v, v_new, e, vmax, dv_max, h)
             q, v = q_new, v_new
             if q < lo or q > hi:  # hard stop at the joint limit
                 q = lo if q < lo else hi
                 v = 0.0
         return q, v
+
+    def _limited(self, q: float, v: float, v_new: float, e: float, vmax: float, dv_max: float, h: float):
+        """One sub-step outside the linear range: the speed limit, the brake toward the target, the
+        acceleration limit, then constant acceleration over the sub-step."""
+        v_des = v_new
+        if v_des > vmax or v_des < -vmax:  # speed limit
+            v_des = vmax if v_des > vmax else -vmax
+        if v_des * e < 0.0:  # toward the target: brake in time, |v| ≤ sqrt(2 a_max |e|)
+            v_brake = math.sqrt(2.0 * self.max_accel_radps2 * abs(e))
+            if abs(v_des) > v_brake:
+                v_des = math.copysign(v_brake, v_des)
+        dv = v_des - v
+        if dv > dv_max or dv < -dv_max:  # acceleration limit
+            v_des = v + (dv_max if dv > 0.0 else -dv_max)
+        return q + 0.5 * (v + v_des) * h, v_des
 
     def _transition(self, h: float) -> np.ndarray:
         """exp(A h) of the servo error dynamics [ė; v̇] = [[0, 1], [−ω², −2ζω]] [e; v] (cached per h)."""
