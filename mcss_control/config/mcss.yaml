@@ -14,6 +14,14 @@
     object_rate_hz: 20.0          # the object tracker
     obstacle_rate_hz: 20.0        # the obstacle tracker
     dt_s: 0.1                     # control period (spec §6.1 Δt): the local planner's object_setpoint rate = 1/dt_s
+    # the online coordination (the coordinator runs it; the mission previews every planned path with it)
+    continuity_weight: 0.1        # spec §8.3 w_c between consecutive setpoints
+    speed_margin: 1.5             # commanded max joint speed = margin * |Δφ| / Δt (capped by the driver)
+    max_joint_step_rad: 0.35      # a joint step above this per 0.1 s of reference is refused (branch flips, wraps)
+    joint_limit_margin_rad: 0.05  # the placement keeps every joint this far inside its limits
+    min_speed_radps: 0.5          # floor of the commanded joint speed (= the drivers' cap: never brake a lagging joint)
+    placement_load: static        # end placement balances m*g (static) or m*(a - g) (dynamic); see mcss_control.coordination.online
+    level_weight: 1.0             # w_T: the formation holds the rig's tension_target_n (spec §15.1; 0 = off, the level drifts)
 
 /**/global_planner:
   ros__parameters:
@@ -41,15 +49,8 @@
 
 /**/coordinator:
   ros__parameters:
-    continuity_weight: 0.1        # spec §8.3 w_c between consecutive setpoints
     setpoint_timeout_s: 0.5       # no setpoint for this long while moving -> hold at the measured joints
-    speed_margin: 1.5             # commanded max joint speed = margin * |Δφ| / Δt (capped by the driver)
     command_rate_hz: 50.0         # joint targets interpolated between setpoints (mcss_control.coordination.interpolation.CommandInterpolator)
-    max_joint_step_rad: 0.35      # a joint step above this per 0.1 s of reference is refused (branch flips, wraps)
-    joint_limit_margin_rad: 0.05  # the placement keeps every joint this far inside its limits
-    min_speed_radps: 0.5          # floor of the commanded joint speed (= the drivers' cap: never brake a lagging joint)
-    placement_load: static        # end placement balances m*g (static) or m*(a - g) (dynamic); see mcss_control.coordination.online
-    level_weight: 1.0             # w_T: the formation holds the rig's tension_target_n (spec §15.1; 0 = off, the level drifts)
 
 /**/supervisor:
   ros__parameters:
@@ -77,6 +78,7 @@
     timeout_factor: 3.0           # abort with TIMEOUT after factor * planned duration + settle_timeout_s
     feedback_rate_hz: 5.0
     planner_seed: 1               # the global planner's seed for every goal (-1 = from the OS)
+    plan_attempts: 3              # plans per goal (seeds planner_seed, +1, +2) while the coordination preview refuses the path
     supervisor_wait_s: 30.0       # a goal waits this long for a supervisor that is absent or STARTING
 
 /**/motion_card_driver:

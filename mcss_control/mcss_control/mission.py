@@ -164,6 +164,12 @@ class MissionMonitor:
             with self._lock:
                 self.q[robot_index] = q
 
+    def measured_joints(self):
+        """The newest joints of every robot (n,3), or None while some robot has sent none."""
+        with self._lock:
+            q = self.q.copy()
+        return q if np.all(np.isfinite(q)) else None
+
     def update_obstacles(self, moving: ObstacleSet) -> None:
         with self._lock:
             self.dynamic = moving

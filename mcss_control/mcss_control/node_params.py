@@ -16,11 +16,13 @@ from mcss_core.freshness import STREAM_RATE_PARAMS
 from mcss_core.params import WORLD_PARAMS, ParamSpec, field_spec
 from mcss_planning.node_params import LOCAL_PLANNER_PARAMS
 
-__all__ = ["COORDINATOR_PARAMS", "SUPERVISOR_PARAMS", "MISSION_PARAMS"]
+__all__ = ["ONLINE_PARAMS", "COORDINATOR_PARAMS", "SUPERVISOR_PARAMS", "MISSION_PARAMS"]
 
 _O, _S, _M = OnlineParams, SupervisorParams, MissionParams
 
-COORDINATOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
+#: the online coordination's settings, in ``/**``: the coordinator runs them, the mission previews each
+#: planned path with them (mcss_control.coordination.preview)
+ONLINE_PARAMS: Tuple[ParamSpec, ...] = (
     field_spec(_O, "continuity_weight", "w_c between consecutive setpoints (spec §8.3)", 0.0, 100.0),
     field_spec(_O, "speed_margin", "commanded max joint speed = margin·|Δφ|/Δt (capped by the driver)", 1e-3, 100.0),
     field_spec(_O, "min_speed_radps", "rad/s; floor of the commanded joint speed (never brake a lagging joint)",
@@ -32,6 +34,9 @@ COORDINATOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
                0.0, 1.0),
     field_spec(_O, "level_weight", "w_T of the tension level term: the formation holds the rig's "
                "tension_target_n (spec §15.1; 0 = off, the level drifts)", 0.0, 1e6),
+)
+
+COORDINATOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + ONLINE_PARAMS + (
     ParamSpec("setpoint_timeout_s", "float", 0.5, "s; no setpoint for this long while moving -> hold at the "
               "measured joints", 0.01, 60.0),
     ParamSpec("command_rate_hz", "float", 50.0, "Hz; joint targets interpolated between setpoints", 1.0, 1000.0),
@@ -55,7 +60,7 @@ SUPERVISOR_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     ParamSpec("rate_hz", "float", 20.0, "Hz; check rate", 0.1, 1000.0),
 ) + STREAM_RATE_PARAMS + tuple(s for s in LOCAL_PLANNER_PARAMS if s.name == "dt_s")  # the windows' rates
 
-MISSION_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
+MISSION_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + ONLINE_PARAMS + (
     field_spec(_M, "goal_tolerance_m", "m; success radius of the measured object", 1e-3, 1.0),
     field_spec(_M, "settle_speed_mps", "m/s; reached = within goal_tolerance_m and slower than this", 1e-4, 10.0),
     field_spec(_M, "settle_timeout_s", "s; after the reference reached the goal, time for the object to settle",
@@ -67,4 +72,6 @@ MISSION_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     ParamSpec("feedback_rate_hz", "float", 5.0, "Hz; action feedback rate", 0.1, 100.0),
     ParamSpec("planner_seed", "int", 1, "seed of the global planner for every goal (-1 = from the OS)",
               -1, 2 ** 31 - 1),
+    ParamSpec("plan_attempts", "int", 3, "plans tried per goal (seeds planner_seed, +1, ...) while the "
+              "coordination preview refuses the path", 1, 100),
 )

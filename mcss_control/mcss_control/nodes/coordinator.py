@@ -17,8 +17,9 @@ Service `solve_configuration` (mcss_msgs/SolveConfiguration), solved in a worker
 point (:func:`mcss_control.coordination.solve_configuration` against the static obstacles): feasible
 or not, the error code and reason, ends, joints, tensions.
 
-Parameters (section coordinator): scenario, rig, continuity_weight, setpoint_timeout_s, speed_margin,
-min_speed_radps, placement_load, max_joint_step_rad, joint_limit_margin_rad, level_weight, command_rate_hz.
+Parameters (section coordinator): scenario, rig, setpoint_timeout_s, command_rate_hz; and the online
+coordination's, in ``/**`` because the mission previews every planned path with them: continuity_weight,
+speed_margin, min_speed_radps, placement_load, max_joint_step_rad, joint_limit_margin_rad, level_weight.
 """
 from __future__ import annotations
 

@@ -3,8 +3,12 @@
 The rules (goal acceptance, waiting for the supervisor, the start checks, completion with settling,
 faults, timeouts) are :class:`mcss_control.mission.MissionMonitor`'s; this node converts messages into
 its inputs and carries out what it answers: the `reset` after an earlier stop, the `plan_path` goal to
-the global planner (from the object's measured position; the planner publishes `global_path`, the local
-planner runs it with IDWA and the coordinator drives the arms), a `stop` before a cancel, fault or
+the global planner (from the object's measured position), the coordination preview of the planned path
+(:func:`mcss_control.coordination.preview.preview_path`: the online coordination run ahead from the
+measured joints, in a low-priority worker thread; a path it refuses is planned again with the next seed,
+up to plan_attempts plans, and when none passes the goal is refused before anything moves, with the
+coordinator's error code), then publishes the path on `global_path` (the local planner runs it with IDWA
+and the coordinator drives the arms), a `stop` before a cancel, fault or
 timeout is answered, the action's feedback (phase, object position, the smallest Eq. 7 clearance so far,
 the latest tensions) at feedback_rate_hz and its result (error code and message, executed length,
 duration, min clearance, min/max measured tension).
@@ -16,7 +20,9 @@ object, cables) at 2 Hz. A new goal after a stop resets the supervisor's hold it
 user calls `reset`.
 
 Parameters (section mission): scenario, rig, goal_tolerance_m, settle_speed_mps, settle_timeout_s, timeout_factor,
-feedback_rate_hz, supervisor_wait_s, planner_seed (default 1: the same goal gives the same plan; -1 draws a seed).
+feedback_rate_hz, supervisor_wait_s, planner_seed (default 1: the same goal gives the same plan; -1 draws a seed),
+plan_attempts; and the online coordination's (``/**``: continuity_weight, speed_margin, min_speed_radps,
+placement_load, max_joint_step_rad, joint_limit_margin_rad, level_weight), which the preview runs with.
 """
 from __future__ import annotations
 
@@ -37,6 +43,8 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from mcss_ros import conversions as cv
+from mcss_control.coordination.online import OnlineParams
+from mcss_control.coordination.preview import preview_path
 from mcss_control.mission import MissionMonitor, MissionParams, Outcome
 from mcss_core import kinematics as kin
 from mcss_core.errors import ErrorCode, McssError
@@ -45,7 +53,7 @@ from mcss_core.graph import robot_ns
 from mcss_control.node_params import MISSION_PARAMS
 from mcss_core.params import dataclass_values
 from mcss_ros.inbox import Inbox
-from mcss_ros.node import StartupError, declare_specs, guarded, help_text, load_world, run_node
+from mcss_ros.node import BackgroundWorker, StartupError, declare_specs, guarded, help_text, load_world, run_node
 from mcss_planning.planners import GLOBAL_ALGORITHMS
 
 #: LocalPlannerDecision EVENT_* -> the monitor's event names
@@ -61,8 +69,10 @@ class Mission(Node):
         self.rig = self.scenario.rig
         try:
             params = MissionParams(**dataclass_values(MissionParams, v))
+            self.online = OnlineParams(**dataclass_values(OnlineParams, v))
         except ValueError as exc:
             raise StartupError(str(exc)) from None
+        self.plan_attempts = v["plan_attempts"]
         rate = v["feedback_rate_hz"]
         self.seed = v["planner_seed"]
         self.period = 1.0 / rate
@@ -87,6 +97,8 @@ class Mission(Node):
             self.inputs.append((Inbox(self, JointState, f"{ns}/joint_states", cv.qos(f"{ns}/joint_states"), depth=1),
                                 functools.partial(self._on_joints, k - 1)))
         self.marker_pub = self.create_publisher(MarkerArray, "markers", cv.qos("markers"))
+        self.path_pub = self.create_publisher(Path, "global_path", cv.qos("global_path"))
+        self.worker = BackgroundWorker(self, "mission-preview")  # the coordination preview, at low priority
         self.plan_client = ActionClient(self, PlanPath, "plan_path", callback_group=group)
         self.stop_client = self.create_client(Trigger, "stop", callback_group=group)
         self.reset_client = self.create_client(Trigger, "reset", callback_group=group)
@@ -98,6 +110,9 @@ class Mission(Node):
         self._marker_calls = 0
         self.create_timer(0.5, self._markers, callback_group=group)
         self.get_logger().info("ready: action move_object")
+
+    def close(self) -> None:
+        self.worker.stop()
 
     # -- inputs: messages to the monitor --
     @guarded
@@ -253,22 +268,28 @@ class Mission(Node):
         if not self.plan_client.server_is_ready():
             return self._result(goal_handle, Outcome(ErrorCode.UNKNOWN, "global planner (action plan_path) not "
                                                      "available"))
-        g = goal_handle.request
-        pg = PlanPath.Goal()
-        pg.start, pg.goal, pg.planner_id, pg.seed, pg.execute = cv.point(start), cv.point(goal), g.planner_id, self.seed, True
-        handle = await self._wait(self.plan_client.send_goal_async(pg), 10.0)
-        if handle is None or not handle.accepted:
-            return self._result(goal_handle, Outcome(ErrorCode.UNKNOWN, "plan_path goal not accepted"))
-        fut = handle.get_result_async()
-        while not fut.done():
-            if goal_handle.is_cancel_requested:
-                handle.cancel_goal_async()
-                await self._wait(fut, 10.0)
-                return self._result(goal_handle, Outcome(ErrorCode.CANCELED, "canceled while planning", "canceled"))
-            await self._sleep(0.05)
-        plan = fut.result().result
-        if plan.error_code != int(ErrorCode.NONE):
-            return self._result(goal_handle, Outcome(ErrorCode(plan.error_code), f"planning: {plan.error_msg}"))
+        refusals = []
+        for attempt in range(self.plan_attempts):
+            seed = self.seed + attempt if self.seed >= 0 else -1
+            plan = await self._plan(goal_handle, start, goal, seed)
+            if isinstance(plan, Outcome):
+                return self._result(goal_handle, plan)
+            self._feedback(goal_handle, "planning")
+            q0 = self.monitor.measured_joints()
+            if q0 is None:
+                return self._result(goal_handle, Outcome(ErrorCode.HARDWARE_FAULT, "no joint states from every robot"))
+            pts, ts = cv.path_from_msg(plan.path)
+            preview = await self.worker.submit(functools.partial(preview_path, self.rig, self.online, q0, pts, ts))
+            if preview.feasible:
+                self.get_logger().info(f"plan (seed {seed}) {preview.describe()} ({preview.solve_time_s:.2f} s)")
+                break
+            refusals.append(f"plan {attempt + 1} (seed {seed}): {preview.describe()}")
+            self.get_logger().warning(f"path refused by the coordination preview: {refusals[-1]}")
+        else:
+            return self._result(goal_handle, Outcome(
+                preview.error_code, f"refused before moving: no planned path can be coordinated "
+                f"({self.plan_attempts} tried); " + "; ".join(refusals)))
+        self.path_pub.publish(plan.path)
         planned_duration = cv.stamp_s(plan.path.poses[-1].header.stamp) - cv.stamp_s(plan.path.header.stamp)
         # ---- executing
         self.monitor.start_execution(planned_duration, time.monotonic())
@@ -281,6 +302,27 @@ class Mission(Node):
             if outcome.stop_first:
                 return await self._stop_and_wait(goal_handle, outcome)
             return self._result(goal_handle, outcome)
+
+    async def _plan(self, goal_handle, start, goal, seed: int):
+        """The plan_path result for (start, goal) with ``seed`` (not executed: the mission publishes the
+        path once the preview passed), or the Outcome that ends the goal (cancel, planner error)."""
+        pg = PlanPath.Goal()
+        pg.start, pg.goal, pg.planner_id, pg.seed, pg.execute = (cv.point(start), cv.point(goal),
+                                                                 goal_handle.request.planner_id, seed, False)
+        handle = await self._wait(self.plan_client.send_goal_async(pg), 10.0)
+        if handle is None or not handle.accepted:
+            return Outcome(ErrorCode.UNKNOWN, "plan_path goal not accepted")
+        fut = handle.get_result_async()
+        while not fut.done():
+            if goal_handle.is_cancel_requested:
+                handle.cancel_goal_async()
+                await self._wait(fut, 10.0)
+                return Outcome(ErrorCode.CANCELED, "canceled while planning", "canceled")
+            await self._sleep(0.05)
+        plan = fut.result().result
+        if plan.error_code != int(ErrorCode.NONE):
+            return Outcome(ErrorCode(plan.error_code), f"planning: {plan.error_msg}")
+        return plan
 
     async def _stop_and_wait(self, goal_handle, outcome: Outcome):
         finished_before = self.monitor.finished_events()
