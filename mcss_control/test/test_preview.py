@@ -15,17 +15,17 @@ CASES = {"paper_sim": ("scenario1", (0.0, 1.0, 2.0), (0.0, 0.0, 40.0)),
          "lab_rig": ("lab", (0.1, -0.1, 0.31), (0.0, 0.0, 4.0))}
 
 
-def leg(sc, end):
+def case(rig):
+    """(scenario, measured joints at its start, the leg's poses and times, the unreachable pose)."""
+    name, end, far = CASES[rig]
+    sc = load_scenario(name)
     traj = time_parametrise(np.array([sc.start_m, end], dtype=float), 0.3, 0.5, 0.1)
-    return traj.positions_m, traj.t_s
+    return sc, initial_joints_for(sc.rig, sc.start_m), traj.positions_m, traj.t_s, np.array(far, dtype=float)
 
 
 @pytest.mark.parametrize("rig", sorted(CASES))
 def test_a_reachable_leg_previews_as_the_coordinator_solves_it(rig):
-    name, end, _ = CASES[rig]
-    sc = load_scenario(name)
-    q0 = initial_joints_for(sc.rig, sc.start_m)
-    pts, ts = leg(sc, end)
+    sc, q0, pts, ts, _ = case(rig)
     pv = preview_path(sc.rig, OnlineParams(), q0, pts, ts)
     assert pv.feasible, pv.describe()
     lo, hi = sc.rig.tension_limits_n
@@ -51,10 +51,7 @@ def test_a_reachable_leg_previews_as_the_coordinator_solves_it(rig):
 
 @pytest.mark.parametrize("rig", sorted(CASES))
 def test_a_path_through_an_unreachable_pose_is_refused_at_that_pose(rig):
-    name, end, far = CASES[rig]
-    sc = load_scenario(name)
-    q0 = initial_joints_for(sc.rig, sc.start_m)
-    pts, ts = leg(sc, end)
+    sc, q0, pts, ts, far = case(rig)
     k = len(pts) // 2
     bad = pts.copy()
     bad[k] = far
@@ -67,9 +64,7 @@ def test_a_path_through_an_unreachable_pose_is_refused_at_that_pose(rig):
 
 
 def test_bad_input_names_the_field():
-    sc = load_scenario("scenario1")
-    q0 = initial_joints_for(sc.rig, sc.start_m)
-    pts, ts = leg(sc, CASES["paper_sim"][1])
+    sc, q0, pts, ts, _ = case("paper_sim")
     with pytest.raises(ValueError, match="times_s"):
         preview_path(sc.rig, None, q0, pts, ts[::-1])
     with pytest.raises(ValueError, match="positions_m"):
