@@ -14,6 +14,8 @@
     object_rate_hz: 20.0          # the object tracker
     obstacle_rate_hz: 20.0        # the obstacle tracker
     dt_s: 0.1                     # control period (spec §6.1 Δt): the local planner's object_setpoint rate = 1/dt_s
+    max_joint_speed_radps: 0.5    # the motion-card drivers enforce it on every command sent (the rig's joint limits
+                                  # too); the mission slows a path whose coordination needs more than joint_speed_use of it
     # the online coordination (the coordinator runs it; the mission previews every planned path with it)
     continuity_weight: 0.1        # spec §8.3 w_c between consecutive setpoints
     speed_margin: 1.5             # commanded max joint speed = margin * |Δφ| / Δt (capped by the driver)
@@ -79,11 +81,11 @@
     feedback_rate_hz: 5.0
     planner_seed: 1               # the global planner's seed for every goal (-1 = from the OS)
     plan_attempts: 3              # plans per goal (seeds planner_seed, +1, +2) while the coordination preview refuses the path
+    joint_speed_use: 0.8          # a path is slowed until its previewed joint speeds are within this share of max_joint_speed_radps
     supervisor_wait_s: 30.0       # a goal waits this long for a supervisor that is absent or STARTING
 
 /**/motion_card_driver:
   ros__parameters:
-    max_joint_speed_radps: 0.5    # enforced on every command sent (the rig's joint limits too)
     heartbeat_period_s: 0.5
     motion_card_key_file: ""      # file with the cards' HMAC key (hex); "" = the environment variable MCSS_MOTION_CARD_KEY
 

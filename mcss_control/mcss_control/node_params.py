@@ -14,6 +14,7 @@ from mcss_control.mission import MissionParams
 from mcss_control.supervision import SupervisorParams
 from mcss_core.freshness import STREAM_RATE_PARAMS
 from mcss_core.params import WORLD_PARAMS, ParamSpec, field_spec
+from mcss_drivers.driver_core.params import MAX_JOINT_SPEED
 from mcss_planning.node_params import LOCAL_PLANNER_PARAMS
 
 __all__ = ["ONLINE_PARAMS", "COORDINATOR_PARAMS", "SUPERVISOR_PARAMS", "MISSION_PARAMS"]
@@ -74,4 +75,7 @@ MISSION_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + ONLINE_PARAMS + (
               -1, 2 ** 31 - 1),
     ParamSpec("plan_attempts", "int", 3, "plans tried per goal (seeds planner_seed, +1, ...) while the "
               "coordination preview refuses the path", 1, 100),
+    MAX_JOINT_SPEED,
+    ParamSpec("joint_speed_use", "float", 0.8, "share of max_joint_speed_radps the previewed joint speeds may use; "
+              "a faster path's time law is slowed (the servos need the rest to catch up)", 0.01, 1.0),
 )

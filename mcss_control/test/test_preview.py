@@ -71,3 +71,16 @@ def test_bad_input_names_the_field():
         preview_path(sc.rig, None, q0, pts[:1], ts[:1])
     with pytest.raises(ValueError, match="joints_rad"):
         preview_path(sc.rig, None, q0[:2], pts, ts)
+
+
+def test_the_speed_scale_keeps_the_previewed_joint_speeds_within_their_share_of_the_cap():
+    sc, q0, pts, ts, _ = case("lab_rig")
+    pv = preview_path(sc.rig, None, q0, pts, ts)
+    assert pv.max_joint_speed_radps > 0.4  # the lab arms at the paper's 0.3 m/s: well above the 0.5 rad/s cap
+    s = pv.speed_scale(0.5, 0.8)
+    assert 0.0 < s < 1.0 and s * pv.max_joint_speed_radps == pytest.approx(0.4)
+    slow = preview_path(sc.rig, None, q0, pts, ts / s)  # the same poses, later: the joint speeds x s
+    assert slow.feasible and slow.max_joint_speed_radps == pytest.approx(0.4, rel=1e-6)
+    assert pv.speed_scale(100.0, 1.0) == 1.0
+    with pytest.raises(ValueError, match="use"):
+        pv.speed_scale(0.5, 0.0)

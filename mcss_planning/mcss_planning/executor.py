@@ -57,7 +57,7 @@ from mcss_planning.idwa import (MODE_AVOID, MODE_REJOIN, MODE_TRACK, Decision, G
 from mcss_planning.tracking import ObstacleTracker, PredictedObstacles, TrackerParams
 
 __all__ = ["MODE_DWA", "EXECUTOR_MODES", "REASONS", "StepRecord", "ExecutionResult", "execute_path",
-           "with_dynamic_speeds", "execute_with_dynamic_speeds", "PathFollower"]
+           "with_dynamic_speeds", "execute_with_dynamic_speeds", "PathFollower", "schedule_scale"]
 
 MODE_DWA = "DWA"
 EXECUTOR_MODES = ("idwa", "track_only", "dwa")
@@ -237,6 +237,19 @@ def _start_track(path: GlobalPath, p: np.ndarray, v: np.ndarray, s: float, pr: I
     vt = max(0.0, float(v @ tan))
     law = TrapezoidalProfile.from_state(s, vt, path.length_m, pr.v_nom_mps, pr.a_max_mps2)
     return law, _Offset.blend(p - path.point_at(s), v - vt * tan, pr.a_max_mps2, pr.cycle_s)
+
+
+def schedule_scale(length_m: float, stamped_duration_s: float, params: IdwaParams) -> float:
+    """How much slower than its own time law (params' v_nom, a_max over ``length_m``) the follower must run
+    a path whose samples are stamped over ``stamped_duration_s``: min(1, law duration / stamped duration).
+    A path is never run faster than its stamps; one stamped with the same law gives 1 (or a few per cent
+    less: the stamps are of the planner's polyline, whose corners the samples cut)."""
+    length = non_negative(length_m, "length_m")
+    stamped = non_negative(stamped_duration_s, "stamped_duration_s")
+    if length == 0.0 or stamped == 0.0:
+        return 1.0
+    law = float(TrapezoidalProfile(length, params.v_nom_mps, params.a_max_mps2).duration_s)
+    return min(1.0, law / stamped)
 
 
 def _check_endpoint(name: str, given: np.ndarray, expected, tol: float) -> None:

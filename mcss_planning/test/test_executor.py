@@ -248,3 +248,24 @@ def test_bad_inputs():
         execute_path(sc, np.zeros((1, 3)), PARAMS, np.random.default_rng(0))
     res = execute_path(sc, STRAIGHT, PARAMS, np.random.default_rng(0), tracker_params=TrackerParams(noise_std_m=0.0))
     assert res.reason in REASONS
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.5, 0.157])
+def test_a_path_stamped_slower_runs_at_its_stamps(scale):
+    """The local planner's contract with the mission (schedule_scale, IdwaParams.slowed): a path stamped
+    with the time law divided by s runs at s of the speeds and s² of a_max, and its TRACK run takes the
+    stamped time; a path stamped with the law itself runs at full speed."""
+    from mcss_planning.executor import schedule_scale
+
+    traj = time_parametrise(STRAIGHT, PARAMS.v_nom_mps, PARAMS.a_max_mps2, PARAMS.dt_s)
+    stamped = float(traj.t_s[-1]) / scale
+    s = schedule_scale(GlobalPath(traj.positions_m).length_m, stamped, PARAMS)
+    assert s == pytest.approx(scale, rel=1e-9)
+    slow = PARAMS.slowed(s)
+    assert (slow.v_nom_mps, slow.v_max_mps, slow.a_max_mps2) == pytest.approx(
+        (PARAMS.v_nom_mps * scale, PARAMS.v_max_mps * scale, PARAMS.a_max_mps2 * scale ** 2))
+    law = TrapezoidalProfile(GlobalPath(traj.positions_m).length_m, slow.v_nom_mps, slow.a_max_mps2)
+    assert float(law.duration_s) == pytest.approx(stamped, rel=1e-9)
+    assert schedule_scale(1.0, 0.5 * float(TrapezoidalProfile(1.0, 0.3, 0.5).duration_s), PARAMS) == 1.0  # never faster
+    with pytest.raises(ValueError, match="scale"):
+        PARAMS.slowed(0.0)

@@ -41,6 +41,13 @@ class PathPreview:
     max_joint_speed_radps: float
     solve_time_s: float
 
+    def speed_scale(self, max_joint_speed_radps: float, use: float) -> float:
+        """The time-law scale s ≤ 1 that keeps the previewed joint speeds within ``use`` of the cap: running
+        the path at s times its speed (its times divided by s) scales every joint speed by s and every
+        acceleration by s²."""
+        cap = val.positive(max_joint_speed_radps, "max_joint_speed_radps") * val.positive(use, "use")
+        return 1.0 if self.max_joint_speed_radps <= cap else cap / self.max_joint_speed_radps
+
     def describe(self) -> str:
         if self.feasible:
             return (f"coordinated along the path: tensions {self.tension_range_n[0]:.1f}..{self.tension_range_n[1]:.1f} N, "

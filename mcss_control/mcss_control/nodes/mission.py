@@ -7,7 +7,9 @@ the global planner (from the object's measured position), the coordination previ
 (:func:`mcss_control.coordination.preview.preview_path`: the online coordination run ahead from the
 measured joints, in a low-priority worker thread; a path it refuses is planned again with the next seed,
 up to plan_attempts plans, and when none passes the goal is refused before anything moves, with the
-coordinator's error code), then publishes the path on `global_path` (the local planner runs it with IDWA
+coordinator's error code); a path whose previewed joint speeds exceed joint_speed_use of the drivers'
+max_joint_speed_radps is stamped slower (times / s, so speeds x s and accelerations x s²), then published
+on `global_path` (the local planner runs it at its stamps with IDWA
 and the coordinator drives the arms), a `stop` before a cancel, fault or
 timeout is answered, the action's feedback (phase, object position, the smallest Eq. 7 clearance so far,
 the latest tensions) at feedback_rate_hz and its result (error code and message, executed length,
@@ -21,7 +23,7 @@ user calls `reset`.
 
 Parameters (section mission): scenario, rig, goal_tolerance_m, settle_speed_mps, settle_timeout_s, timeout_factor,
 feedback_rate_hz, supervisor_wait_s, planner_seed (default 1: the same goal gives the same plan; -1 draws a seed),
-plan_attempts; and the online coordination's (``/**``: continuity_weight, speed_margin, min_speed_radps,
+plan_attempts, joint_speed_use, max_joint_speed_radps (``/**``, the drivers'); and the online coordination's (``/**``: continuity_weight, speed_margin, min_speed_radps,
 placement_load, max_joint_step_rad, joint_limit_margin_rad, level_weight), which the preview runs with.
 """
 from __future__ import annotations
@@ -73,6 +75,7 @@ class Mission(Node):
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         self.plan_attempts = v["plan_attempts"]
+        self.joint_speed_cap, self.joint_speed_use = v["max_joint_speed_radps"], v["joint_speed_use"]
         rate = v["feedback_rate_hz"]
         self.seed = v["planner_seed"]
         self.period = 1.0 / rate
@@ -289,6 +292,12 @@ class Mission(Node):
             return self._result(goal_handle, Outcome(
                 preview.error_code, f"refused before moving: no planned path can be coordinated "
                 f"({self.plan_attempts} tried); " + "; ".join(refusals)))
+        scale = preview.speed_scale(self.joint_speed_cap, self.joint_speed_use)
+        if scale < 1.0:  # the arms cannot follow the planned time law: the same poses, later
+            self.get_logger().info(f"time law slowed to {scale:.3f} of the plan's: joint speeds up to "
+                                   f"{preview.max_joint_speed_radps:.2f} rad/s at full speed, cap "
+                                   f"{self.joint_speed_cap} rad/s x use {self.joint_speed_use}")
+            plan.path = cv.path_msg(pts, ts / scale, plan.path.header.stamp)
         self.path_pub.publish(plan.path)
         planned_duration = cv.stamp_s(plan.path.poses[-1].header.stamp) - cv.stamp_s(plan.path.header.stamp)
         # ---- executing

@@ -14,7 +14,7 @@ from mcss_core.params import WORLD_PARAMS, ParameterError, ParamSpec, load_graph
 from ..transport import is_loopback
 from .key import MOTION_CARD_KEY_FILE
 
-__all__ = ["DriverConfigError", "ParamSpec", "COMMON_PARAMS", "NODE_PARAMS", "NODE_SUMMARIES", "format_help",
+__all__ = ["DriverConfigError", "ParamSpec", "COMMON_PARAMS", "MAX_JOINT_SPEED", "NODE_PARAMS", "NODE_SUMMARIES", "format_help",
            "check_params", "load_graph_scenario", "check_robot_index"]
 
 #: the drivers' name for a parameter error (one type: mcss_core.params.ParameterError)
@@ -26,6 +26,11 @@ COMMON_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + (
     ParamSpec("device_host", "string", "127.0.0.1", "where the devices (fake rig or real cards) listen; loopback"),
 ) + STREAM_RATE_PARAMS  # the devices' stream rates: the freshness windows (mcss_core.freshness)
 
+#: the drivers' cap on every commanded joint speed; in ``/**``: the mission slows a planned path's time law
+#: so that the coordination preview's joint speeds stay within joint_speed_use of it
+MAX_JOINT_SPEED = ParamSpec("max_joint_speed_radps", "float", 0.5,
+                            "rad/s; cap on every commanded joint speed (0 or missing speed = this cap)", 0.001, 100.0)
+
 _ROBOT_INDEX = ParamSpec("robot_index", "int", 1, "robot k of this driver (namespace robot_<k>), 1..n_robots",
                          1, 255)
 
@@ -33,8 +38,7 @@ _ROBOT_INDEX = ParamSpec("robot_index", "int", 1, "robot k of this driver (names
 NODE_PARAMS: Mapping[str, Tuple[ParamSpec, ...]] = {
     "motion_card_driver": COMMON_PARAMS + (
         _ROBOT_INDEX,
-        ParamSpec("max_joint_speed_radps", "float", 0.5,
-                  "rad/s; cap on every commanded joint speed (0 or missing speed = this cap)", 0.001, 100.0),
+        MAX_JOINT_SPEED,
         ParamSpec("heartbeat_period_s", "float", 0.5, "s; HEARTBEAT to the card this often", 0.01, 60.0),
         MOTION_CARD_KEY_FILE,
     ),

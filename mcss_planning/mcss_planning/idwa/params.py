@@ -131,6 +131,17 @@ class IdwaParams(WindowPlannerParams):
             raise ValueError(f"window_radius_m: spec §6.1 requires 0 < E·v_max = {delta:g} < R_W, "
                              f"got R_W = {self.window_radius_m}")
 
+    def slowed(self, scale: float) -> "IdwaParams":
+        """The same planner with its time law run at ``scale`` (0 < scale ≤ 1) times the speed: the speeds
+        (v_max, v_nom, the stuck detector's speed and progress per window) × scale, a_max × scale²
+        (a path whose times are divided by scale). Used for a path the arms cannot follow faster."""
+        s = number(scale, "scale", gt=0.0, le=1.0)
+        if s == 1.0:
+            return self
+        return replace(self, v_max_mps=self.v_max_mps * s, v_nom_mps=self.v_nom_mps * s,
+                       a_max_mps2=self.a_max_mps2 * s * s, stuck_speed_mps=self.stuck_speed_mps * s,
+                       stuck_progress_m=self.stuck_progress_m * s)
+
     @classmethod
     def lab(cls, **overrides) -> "IdwaParams":
         """Laboratory rig defaults (spec §1.3/§6.1): v_max 0.15 m/s, a_max 0.2 m/s², R_W 0.25 m, R_sense

@@ -1,7 +1,10 @@
 """local_planner: follows the global path with IDWA among the tracked moving obstacles (spec §6.5).
 
 Each new `global_path` (nav_msgs/Path, transient local; a path whose stamp is newer than the last one
-run) starts a motion from the path's start. A timer at the control rate 1/dt_s steps
+run) starts a motion from the path's start. A path is never run faster than its stamps: when they span
+longer than this node's time law (v_nom, a_max) along the path, the motion runs at that ratio s of the
+speeds and s² of a_max (:func:`mcss_planning.executor.schedule_scale`, :meth:`IdwaParams.slowed`): the
+mission stamps a path slower when the arms cannot follow it at full speed. A timer at the control rate 1/dt_s steps
 :class:`mcss_planning.executor.PathFollower` once and publishes `object_setpoint`
 (mcss_msgs/ObjectSetpoint: reference position, velocity, acceleration = Δv/Δt, time since the start,
 mode TRACK / AVOID / REJOIN / HOLD) and `local_planner/decision` (mcss_msgs/LocalPlannerDecision: one per
@@ -39,7 +42,7 @@ from nav_msgs.msg import Path
 from mcss_core.geometry import ObstacleSet, inflated, point_distances
 from mcss_ros import conversions as cv
 from mcss_planning.conversions import predicted_from_msg
-from mcss_planning.executor import PathFollower
+from mcss_planning.executor import PathFollower, schedule_scale
 from mcss_planning.idwa import MODE_AVOID, MODE_REJOIN, MODE_TRACK, GlobalPath, IdwaParams, LocalWorld
 from mcss_core.params import dataclass_values
 from mcss_planning.node_params import LOCAL_PLANNER_MODES, LOCAL_PLANNER_PARAMS
@@ -119,7 +122,7 @@ class LocalPlanner(Node):
         if stamp <= self.last_path_stamp:
             return
         self.last_path_stamp = stamp
-        pts, _times = cv.path_from_msg(msg)
+        pts, times = cv.path_from_msg(msg)
         self._take_inputs()
         if self.status_state in _HOLD_STATES:
             self._refuse("system is holding or in fault; reset first")
@@ -137,12 +140,14 @@ class LocalPlanner(Node):
             self._refuse(f"global_path: start {path.start_m.tolist()} is farther than {self.start_tolerance} m "
                          f"from the object {self.object_position.tolist()}")
             return
-        self.follower = PathFollower(self.world, path, self.params, mode=self.mode)
+        scale = schedule_scale(path.length_m, float(times[-1] - times[0]) if len(times) else 0.0, self.params)
+        self.follower = PathFollower(self.world, path, self.params.slowed(scale), mode=self.mode)
         self.t0_s = self._now_s()
         self._prev_v = np.zeros(3)
         self.hold_ref = None
         self.final_setpoint = None
-        self.get_logger().info(f"motion started: {path.length_m:.2f} m path, {len(pts)} points")
+        self.get_logger().info(f"motion started: {path.length_m:.2f} m path, {len(pts)} points, time law at "
+                               f"{scale:.3f} of v_nom / v_max (a_max x {scale * scale:.3g}) by the path's stamps")
         d = self._decision(LocalPlannerDecision.EVENT_STARTED)
         d.position = cv.point(path.start_m)
         d.path_length_m = float(path.length_m)
