@@ -283,6 +283,8 @@ class Mission(Node):
                 return self._result(goal_handle, Outcome(ErrorCode.HARDWARE_FAULT, "no joint states from every robot"))
             pts, ts = cv.path_from_msg(plan.path)
             preview = await self.worker.submit(functools.partial(preview_path, self.rig, self.online, q0, pts, ts))
+            if goal_handle.is_cancel_requested:
+                return self._result(goal_handle, Outcome(ErrorCode.CANCELED, "canceled while planning", "canceled"))
             if preview.feasible:
                 self.get_logger().info(f"plan (seed {seed}) {preview.describe()} ({preview.solve_time_s:.2f} s)")
                 break
