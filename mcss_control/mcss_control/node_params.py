@@ -76,6 +76,7 @@ MISSION_PARAMS: Tuple[ParamSpec, ...] = WORLD_PARAMS + ONLINE_PARAMS + (
     ParamSpec("plan_attempts", "int", 3, "plans tried per goal (seeds planner_seed, +1, ...) while the "
               "coordination preview refuses the path", 1, 100),
     MAX_JOINT_SPEED,
+    *(s for s in LOCAL_PLANNER_PARAMS if s.name == "dt_s"),  # the setpoint period the preview resamples to
     ParamSpec("joint_speed_use", "float", 0.8, "share of max_joint_speed_radps the previewed joint speeds may use; "
               "a faster path's time law is slowed (the servos need the rest to catch up)", 0.01, 1.0),
 )

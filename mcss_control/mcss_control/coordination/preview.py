@@ -56,16 +56,27 @@ class PathPreview:
                 f"{np.round(self.failed_position_m, 3).tolist()}: {self.reason}")
 
 
-def preview_path(rig: RigConfig, params: Optional[OnlineParams], joints_rad, positions_m, times_s) -> PathPreview:
+def preview_path(rig: RigConfig, params: Optional[OnlineParams], joints_rad, positions_m, times_s,
+                 control_period_s: float = 0.1) -> PathPreview:
     """Run the online coordination along ``positions_m`` (K,3) at ``times_s`` (K,) (strictly increasing),
-    seeded with the measured ``joints_rad`` (n,3); the first pose is where the object is (not solved)."""
-    P = val.array(positions_m, "positions_m", (None, 3))
-    t = val.array(times_s, "times_s", (len(P),))
-    if len(P) < 2:
+    seeded with the measured ``joints_rad`` (n,3); the first pose is where the object is (not solved).
+
+    The path is first resampled every ``control_period_s`` (the local planner's Δt), positions linear
+    between the poses and the end pose held after the last, because the coordinator gets a setpoint per
+    period whatever the path's sampling: the time law's last sample, a few ms after the one before, would
+    otherwise turn the placement's last small adjustment into a joint speed (1.34 rad/s instead of 0.72
+    on scenario 1's straight leg). ``failed_index`` counts these resampled setpoints."""
+    P0 = val.array(positions_m, "positions_m", (None, 3))
+    t0 = val.array(times_s, "times_s", (len(P0),))
+    if len(P0) < 2:
         raise ValueError("positions_m: a path needs at least two poses")
-    dt = np.diff(t)
-    if np.any(dt <= 0.0):
+    if np.any(np.diff(t0) <= 0.0):
         raise ValueError("times_s: must be strictly increasing")
+    period = val.positive(control_period_s, "control_period_s")
+    n = int(np.ceil((t0[-1] - t0[0]) / period - 1e-9))
+    t = t0[0] + period * np.arange(n + 1)
+    P = np.stack([np.interp(t, t0, P0[:, j]) for j in range(3)], axis=1)  # np.interp holds the end pose
+    dt = np.diff(t)
     v = np.diff(P, axis=0) / dt[:, None]  # over each interval, as the local planner's reference velocity
     acc = np.zeros_like(P)
     acc[1:-1] = np.diff(v, axis=0) / (0.5 * (dt[:-1] + dt[1:]))[:, None]  # the time law's last sample is closer

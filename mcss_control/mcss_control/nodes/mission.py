@@ -75,6 +75,7 @@ class Mission(Node):
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         self.plan_attempts = v["plan_attempts"]
+        self.control_period = v["dt_s"]  # the local planner's setpoint period: the preview's
         self.joint_speed_cap, self.joint_speed_use = v["max_joint_speed_radps"], v["joint_speed_use"]
         rate = v["feedback_rate_hz"]
         self.seed = v["planner_seed"]
@@ -282,7 +283,8 @@ class Mission(Node):
             if q0 is None:
                 return self._result(goal_handle, Outcome(ErrorCode.HARDWARE_FAULT, "no joint states from every robot"))
             pts, ts = cv.path_from_msg(plan.path)
-            preview = await self.worker.submit(functools.partial(preview_path, self.rig, self.online, q0, pts, ts))
+            preview = await self.worker.submit(functools.partial(preview_path, self.rig, self.online, q0, pts, ts,
+                                                                 self.control_period))
             if goal_handle.is_cancel_requested:
                 return self._result(goal_handle, Outcome(ErrorCode.CANCELED, "canceled while planning", "canceled"))
             if preview.feasible:
