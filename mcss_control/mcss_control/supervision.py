@@ -72,7 +72,7 @@ from mcss_core import kinematics as kin
 from mcss_core import validation as val
 from mcss_core.config import RigConfig
 from mcss_core.freshness import StreamWindows
-from mcss_core.geometry import ObstacleSet
+from mcss_core.geometry import ObstacleSet, rotation_from_quaternion
 
 __all__ = ["SupervisorParams", "Check", "Assessment", "Supervisor", "STATES"]
 
@@ -194,6 +194,7 @@ class Supervisor:
         self._object = _Stream(w.object_state_s)
         self._object_valid = True
         self._H = np.full(3, np.nan)
+        self._R = np.eye(3)  # the payload's orientation (body to world) as the tracker reports it
         self._obstacles = _Stream(w.obstacles_s)
         self._dynamic = ObstacleSet.empty()
         self.latched: Dict[str, str] = {}
@@ -248,11 +249,20 @@ class Supervisor:
         for i, (v, lim) in enumerate(zip(vals, (p.max_link_loss, p.max_link_delay_s))):
             self._link_bad[k, i] = self._link_bad[k, i] + 1 if math.isfinite(v) and v > lim else 0
 
-    def update_object(self, t_s: float, position_m, valid: bool) -> None:
+    def update_object(self, t_s: float, position_m, valid: bool, orientation_wxyz=None) -> None:
+        """The tracked payload: centre and (default upright) orientation, a unit quaternion w, x, y, z;
+        the cables' attachment points are placed with it."""
         self._object.arrived(t_s)
         self._object_valid = bool(valid)
         if valid:
             self._H = np.asarray(position_m, dtype=float).reshape(3)
+            if orientation_wxyz is not None:
+                self._R = rotation_from_quaternion(orientation_wxyz)
+
+    @property
+    def attachments_m(self) -> np.ndarray:
+        """(n, 3) the cables' attachment points on the tracked payload: H + R B'_k."""
+        return self._H + self.rig.attachment_offsets_m @ self._R.T
 
     def update_obstacles(self, t_s: float, obstacles: ObstacleSet) -> None:
         self._obstacles.arrived(t_s)
@@ -336,8 +346,10 @@ class Supervisor:
         dyn = self._dynamic
         sig = (dyn.n_obstacles, dyn.kinds.tobytes(), dyn.half_xy_m.tobytes(), dyn.radius_xy_m.tobytes(),
                dyn.half_z_m.tobytes(), dyn.rounding_m.tobytes()) if dyn.n_obstacles else (0,)
+        A = self.attachments_m
         if last is not None and last[0] == sig and t - last[1] < CLEARANCE_REFRESH_S:
-            moved = max(float(np.linalg.norm(self._H - last[2])), float(np.max(np.linalg.norm(P - last[3], axis=1))))
+            moved = max(float(np.linalg.norm(self._H - last[2])), float(np.max(np.linalg.norm(P - last[3], axis=1))),
+                        float(np.max(np.linalg.norm(A - last[6], axis=1))))
             if dyn.n_obstacles:
                 moved += float(np.max(np.linalg.norm(dyn.centers_m - last[4], axis=1)))
             bound = last[5] - moved
@@ -346,11 +358,10 @@ class Supervisor:
                                     (("min_clearance_m", f"{last[5]:.4f}"), ("lower_bound_m", f"{bound:.4f}"))))
                 self.clearance_skipped += 1
                 return bound
-        A = self._H + self.rig.attachment_offsets_m
         c = col.system_clearances(self._H[None], P[None], A[None], obs, self.geometry, "exact")
         min_clear = float(c.min_clearance_m[0])
         self._last_clearance = (sig, t, self._H.copy(), P.copy(),
-                                dyn.centers_m.copy() if dyn.n_obstacles else None, min_clear)
+                                dyn.centers_m.copy() if dyn.n_obstacles else None, min_clear, A.copy())
         if c.object_clearance_m[0] < tol:
             faults["collision:object"] = f"payload clearance {c.object_clearance_m[0]:.3f} m"
         for k in range(n):

@@ -45,7 +45,8 @@ type        message          bytes  payload
                                     status u8: bit0 enabled, bit1 fault, bit2 at/over a joint limit
 3           TENSION_READING  9      cable tension N (f64, signed, never clamped); status u8:
                                     bit0 ok, bit1 saturated (outside the sensor range), bit2 fault
-4           OBJECT_POSE      49     object position m (3×f64); velocity m/s (3×f64); valid u8 (0/1)
+4           OBJECT_POSE      81     object position m (3×f64); velocity m/s (3×f64); valid u8 (0/1);
+                                    orientation: unit quaternion w, x, y, z (4×f64, body to world)
 5           OBSTACLE_LIST    2+63c  count c (u16), then c records of 63 bytes: id (u16); shape (u8:
                                     1 sphere, 2 cylinder, 3 cuboid); dims m (3×f32: sphere (r,0,0),
                                     cylinder (r,h,0), cuboid (c1,c2,c3)); reference-point position m
@@ -79,6 +80,7 @@ wrap is handled) and counts rejections as ``replay``, ``out_of_order`` or ``stal
 from __future__ import annotations
 
 import hashlib
+import math
 import hmac
 import numbers
 import struct
@@ -265,16 +267,33 @@ class TensionReading:
 
 @dataclass(frozen=True)
 class ObjectPose:
-    """Object tracker output: position of the object's centre (m), velocity (m/s), valid flag."""
+    """Object tracker output: position of the object's centre (m), velocity (m/s), valid flag and the
+    object's orientation (unit quaternion w, x, y, z from the body frame to the world; default upright)."""
 
     position_m: Tuple[float, float, float]
     velocity_mps: Tuple[float, float, float]
     valid: bool = True
+    orientation_wxyz: Tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "position_m", _vec3(self.position_m, "ObjectPose.position_m"))
         object.__setattr__(self, "velocity_mps", _vec3(self.velocity_mps, "ObjectPose.velocity_mps"))
         object.__setattr__(self, "valid", boolean(self.valid, "ObjectPose.valid"))
+        object.__setattr__(self, "orientation_wxyz", _unit_quaternion(self.orientation_wxyz,
+                                                                      "ObjectPose.orientation_wxyz"))
+
+
+def _unit_quaternion(value, field: str) -> Tuple[float, float, float, float]:
+    """Four finite floats of norm 1 (within 1e-6)."""
+    try:
+        q = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{field}: expected 4 numbers, got {value!r}") from None
+    if len(q) != 4 or not all(math.isfinite(v) for v in q):
+        raise ValueError(f"{field}: expected 4 finite numbers, got {value!r}")
+    if abs(math.sqrt(sum(v * v for v in q)) - 1.0) > 1e-6:
+        raise ValueError(f"{field}: must be a unit quaternion, got norm {math.sqrt(sum(v * v for v in q))!r}")
+    return q  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
@@ -376,7 +395,7 @@ _TYPE_OF = {JointCommand: MsgType.JOINT_COMMAND, JointState: MsgType.JOINT_STATE
 _S_CMD = struct.Struct("<6d")
 _S_STATE = struct.Struct("<6dB")
 _S_TENSION = struct.Struct("<dB")
-_S_POSE = struct.Struct("<6dB")
+_S_POSE = struct.Struct("<6dB4d")
 
 
 @dataclass(frozen=True)
@@ -403,7 +422,8 @@ def encode_payload(message: Message) -> bytes:
     if isinstance(message, TensionReading):
         return _S_TENSION.pack(message.tension_n, int(message.status))
     if isinstance(message, ObjectPose):
-        return _S_POSE.pack(*message.position_m, *message.velocity_mps, 1 if message.valid else 0)
+        return _S_POSE.pack(*message.position_m, *message.velocity_mps, 1 if message.valid else 0,
+                            *message.orientation_wxyz)
     if isinstance(message, ObstacleList):
         parts = [_OBST_COUNT.pack(len(message.obstacles))]
         parts += [_OBST_REC.pack(r.obstacle_id, int(r.shape), *r.dims_m, *r.position_m, *r.velocity_mps)
@@ -454,10 +474,10 @@ def decode_payload(msg_type: MsgType, payload: bytes) -> Message:
         return _build(TensionReading, v[0], v[1])
     if msg_type == MsgType.OBJECT_POSE:
         v = _fixed(payload, _S_POSE, "OBJECT_POSE")
-        _check_finite(v[:6], "OBJECT_POSE floats")
+        _check_finite(v[:6] + v[7:], "OBJECT_POSE floats")
         if v[6] not in (0, 1):
             raise ProtocolError("bad_value", f"OBJECT_POSE valid byte must be 0 or 1, got {v[6]}")
-        return _build(ObjectPose, v[:3], v[3:6], bool(v[6]))
+        return _build(ObjectPose, v[:3], v[3:6], bool(v[6]), v[7:])
     if msg_type == MsgType.OBSTACLE_LIST:
         if len(payload) < _OBST_COUNT.size:
             raise ProtocolError("bad_payload_length", f"OBSTACLE_LIST payload needs a 2-byte count, got "

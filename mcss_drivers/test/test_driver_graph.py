@@ -14,6 +14,8 @@ import time
 from pathlib import Path
 
 import numpy as np
+
+from mcss_drivers.fake.mujoco_plant import LOAD_ERROR_RAD
 import pytest
 
 import rclpy
@@ -178,8 +180,10 @@ def test_joint_states_arrive_for_every_robot(graph, q0):
     for k in range(1, N + 1):
         m = p.joint_states[k][-1]
         assert list(m.name) == [f"robot_{k}/joint_{j}" for j in (1, 2, 3)]
-        np.testing.assert_allclose(m.position, q0[k - 1], atol=1e-9)  # the arms rest where the rig started
-        np.testing.assert_allclose(m.velocity, 0.0, atol=1e-9)
+        # the arms rest where the rig started, up to their servo's deflection under the cables' load (the
+        # mujoco plant: at most LOAD_ERROR_RAD at T_max)
+        np.testing.assert_allclose(m.position, q0[k - 1], atol=LOAD_ERROR_RAD)
+        np.testing.assert_allclose(m.velocity, 0.0, atol=1e-6)
         assert m.header.stamp.sec > 0
 
 
@@ -254,8 +258,8 @@ def test_joint_command_within_limits_moves_the_joints(graph, q0):
         p.command(target, [0.3, 0.3, 0.3])
         p.spin_for(0.2)
     assert reached(), (_latest_q(p, 1), target)
-    np.testing.assert_allclose(_latest_q(p, 1)[1:], q0[0][1:], atol=1e-6)  # the other joints stayed
-    np.testing.assert_allclose(_latest_q(p, 2), q0[1], atol=1e-9)  # the other robots did not move
+    np.testing.assert_allclose(_latest_q(p, 1)[1:], q0[0][1:], atol=LOAD_ERROR_RAD)  # the other joints stayed
+    np.testing.assert_allclose(_latest_q(p, 2), q0[1], atol=LOAD_ERROR_RAD)  # the other robots did not move
 
 
 def test_command_outside_the_joint_limits_is_not_sent(graph, q0):
@@ -292,7 +296,10 @@ def test_fake_rig_statistics_and_ground_truth_after_sigterm(graph, q0):
     times = [r["t_s"] for r in states]
     assert times == sorted(times)
     assert abs(states[-1]["joints_rad"][0][0] - (q0[0][0] + DQ)) < 1e-4
-    assert abs(states[-1]["joints_rad"][0][1] - q0[0][1]) < 1e-6
+    assert abs(states[-1]["joints_rad"][0][1] - q0[0][1]) < LOAD_ERROR_RAD
+    assert records[0]["plant"] == "mujoco" and records[0]["physics_step_s"] <= 1e-3
+    assert records[0]["plant_version"]
+    assert all(len(r["object_quat_wxyz"]) == 4 and r["contacts"] == [] for r in states)
     assert all(r["physics_ok"] and all(5.0 <= t <= 100.0 for t in r["tensions_n"]) for r in states)
     assert set(states[-1]["obstacles_m"]) == {"S1", "C1"}
     # robot 1's 0.01 rad turn moved the object by more than 5 mm: the 'motion' obstacle clock started then

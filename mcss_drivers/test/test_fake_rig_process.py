@@ -15,6 +15,7 @@ import pytest
 from mcss_core.graph import UdpPorts
 from mcss_drivers import driver_core as dc
 from mcss_drivers.fake import process as frp
+from mcss_drivers.fake.mujoco_plant import LOAD_ERROR_RAD
 from mcss_drivers.fake import DeviceKind, DeviceRef, initial_joints_for
 from mcss_drivers.transport import UdpEndpoint
 
@@ -88,7 +89,7 @@ def test_the_pump_serves_driver_cores_over_loopback_udp(udp_base, tmp_path):
         while first is None and time.monotonic() < deadline:
             for dg in card.recv_many(64, timeout_s=0.05):
                 first = drv.receive(dg.data, time.monotonic()) or first
-        np.testing.assert_allclose(first.angles_rad, q0[1], atol=1e-9)  # at rest where the rig started
+        np.testing.assert_allclose(first.angles_rad, q0[1], atol=LOAD_ERROR_RAD)  # at rest where the rig started
         assert card.send(drv.heartbeat(0.0))
         assert card.send(drv.command(target, [0.2, 0.2, 0.2]).frame)
         assert drv.command(np.array([q0[1][0], q0[1][1], 0.5])).frame is None  # φ3 > 0, outside: never sent

@@ -29,11 +29,14 @@ def obstacle_records(draw):
     return p.ObstacleRecord(draw(st.integers(0, 0xFFFF)), code, dims, draw(vec3), draw(vec3))
 
 
+unit_quaternions = st.tuples(*[st.floats(-1.0, 1.0)] * 4).filter(
+    lambda q: sum(v * v for v in q) > 1e-3).map(lambda q: tuple(v / math.sqrt(sum(w * w for w in q)) for v in q))
+
 messages = st.one_of(
     st.builds(p.JointCommand, vec3, st.tuples(nonneg, nonneg, nonneg)),
     st.builds(p.JointState, vec3, vec3, st.integers(0, 7)),
     st.builds(p.TensionReading, f64, st.integers(0, 7)),
-    st.builds(p.ObjectPose, vec3, vec3, st.booleans()),
+    st.builds(p.ObjectPose, vec3, vec3, st.booleans(), unit_quaternions),
     st.builds(p.ObstacleList, st.lists(obstacle_records(), max_size=6).map(tuple)),
     st.just(p.Heartbeat()),
 )
@@ -108,7 +111,7 @@ def test_payload_sizes_match_the_documented_table():
     assert len(p.encode_payload(p.JointCommand(v, v))) == 48
     assert len(p.encode_payload(p.JointState(v, v))) == 49
     assert len(p.encode_payload(p.TensionReading(1.0))) == 9
-    assert len(p.encode_payload(p.ObjectPose(v, v))) == 49
+    assert len(p.encode_payload(p.ObjectPose(v, v))) == 81
     rec = p.ObstacleRecord(1, p.ShapeCode.SPHERE, (0.5, 0, 0), v, v)
     assert len(p.encode_payload(p.ObstacleList((rec, rec)))) == 2 + 2 * 63 == 2 + 2 * p.OBSTACLE_RECORD_SIZE
     assert p.encode_payload(p.Heartbeat()) == b""
@@ -188,7 +191,10 @@ def test_payload_errors_are_precise():
     # reserved status bits, booleans, enum codes, negative speeds, shape dims
     assert _reason(raw_frame(p.MsgType.JOINT_STATE, v + v + bytes([8]))) == "bad_value"
     assert _reason(raw_frame(p.MsgType.TENSION_READING, struct.pack("<dB", 1.0, 0x80))) == "bad_value"
-    assert _reason(raw_frame(p.MsgType.OBJECT_POSE, v + v + bytes([2]))) == "bad_value"
+    q = struct.pack("<4d", 1.0, 0.0, 0.0, 0.0)
+    assert _reason(raw_frame(p.MsgType.OBJECT_POSE, v + v + bytes([2]) + q)) == "bad_value"
+    assert _reason(raw_frame(p.MsgType.OBJECT_POSE, v + v + bytes([1]) + struct.pack("<4d", 2, 0, 0, 0))) == "bad_value"
+    assert _reason(raw_frame(p.MsgType.OBJECT_POSE, v + v + bytes([1]))) == "bad_payload_length"  # no orientation
     assert _reason(raw_frame(p.MsgType.JOINT_COMMAND, v + struct.pack("<3d", 1.0, -1.0, 1.0))) == "bad_value"
     rec = struct.pack("<HB3f3d3d", 1, 9, 0.5, 0, 0, 0, 0, 0, 0, 0, 0)
     assert _reason(raw_frame(p.MsgType.OBSTACLE_LIST, struct.pack("<H", 1) + rec)) == "bad_value"
@@ -207,8 +213,9 @@ def test_non_finite_floats_are_rejected_in_every_float_field(bad):
         (p.MsgType.JOINT_STATE, struct.pack("<6dB", bad, z, z, z, z, z, 1)),
         (p.MsgType.JOINT_STATE, struct.pack("<6dB", z, z, z, z, bad, z, 1)),
         (p.MsgType.TENSION_READING, struct.pack("<dB", bad, 1)),
-        (p.MsgType.OBJECT_POSE, struct.pack("<6dB", z, z, bad, z, z, z, 1)),
-        (p.MsgType.OBJECT_POSE, struct.pack("<6dB", z, z, z, bad, z, z, 1)),
+        (p.MsgType.OBJECT_POSE, struct.pack("<6dB4d", z, z, bad, z, z, z, 1, 1, z, z, z)),
+        (p.MsgType.OBJECT_POSE, struct.pack("<6dB4d", z, z, z, bad, z, z, 1, 1, z, z, z)),
+        (p.MsgType.OBJECT_POSE, struct.pack("<6dB4d", z, z, z, z, z, z, 1, 1, z, bad, z)),
         (p.MsgType.OBSTACLE_LIST, struct.pack("<H", 1) + struct.pack("<HB3f3d3d", 1, 1, bad, 0, 0, z, z, z, z, z, z)),
         (p.MsgType.OBSTACLE_LIST, struct.pack("<H", 1) + struct.pack("<HB3f3d3d", 1, 1, 0.5, 0, 0, z, bad, z, z, z, z)),
         (p.MsgType.OBSTACLE_LIST, struct.pack("<H", 1) + struct.pack("<HB3f3d3d", 1, 1, 0.5, 0, 0, z, z, z, z, z, bad)),
@@ -228,6 +235,8 @@ def test_constructors_and_encoder_validate_with_field_names():
         p.JointState((0, 0, 0), (0, 0, 0), 16)
     with pytest.raises(ValueError, match="ObjectPose.valid"):
         p.ObjectPose((0, 0, 0), (0, 0, 0), 1)
+    with pytest.raises(ValueError, match="ObjectPose.orientation_wxyz: must be a unit quaternion"):
+        p.ObjectPose((0, 0, 0), (0, 0, 0), True, (0.5, 0, 0, 0))
     with pytest.raises(ValueError, match="does not fit a float32"):
         p.ObstacleRecord(1, p.ShapeCode.SPHERE, (1e300, 0, 0), (0, 0, 0), (0, 0, 0))
     with pytest.raises(ValueError, match="obstacle_id"):

@@ -237,7 +237,8 @@ def link_status_msg(quality, frames_rejected: int, stamp) -> LinkStatus:
     return msg
 
 
-def object_state_msg(position_m, velocity_mps, valid: bool, stamp) -> ObjectState:
+def object_state_msg(position_m, velocity_mps, valid: bool, stamp,
+                     orientation_wxyz=(1.0, 0.0, 0.0, 0.0)) -> ObjectState:
     msg = ObjectState()
     msg.header.stamp = to_time_msg(stamp)
     msg.header.frame_id = WORLD_FRAME
@@ -246,6 +247,8 @@ def object_state_msg(position_m, velocity_mps, valid: bool, stamp) -> ObjectStat
     vx, vy, vz = _vec3(velocity_mps, "velocity_mps")
     msg.velocity = Vector3(x=vx, y=vy, z=vz)
     msg.valid = bool(valid)
+    w, qx, qy, qz = (float(v) for v in orientation_wxyz)
+    msg.orientation = Quaternion(w=w, x=qx, y=qy, z=qz)
     return msg
 
 

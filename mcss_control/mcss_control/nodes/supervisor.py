@@ -18,6 +18,7 @@ rest_joint_tolerance_rad, max_link_loss, max_link_delay_s, link_debounce.
 from __future__ import annotations
 
 import functools
+import math
 import threading
 
 import numpy as np
@@ -119,7 +120,11 @@ class SupervisorNode(Node):
 
     def _on_object(self, m: ObjectState, t: float) -> None:
         p = cv.xyz(m.position)
-        self.core.update_object(t, p, bool(m.valid) and bool(np.all(np.isfinite(p))))
+        o = m.orientation
+        q = (o.w, o.x, o.y, o.z)
+        if not (all(math.isfinite(v) for v in q) and abs(math.sqrt(sum(v * v for v in q)) - 1.0) < 1e-3):
+            q = None  # no usable orientation (an all-zero default from an old publisher): upright
+        self.core.update_object(t, p, bool(m.valid) and bool(np.all(np.isfinite(p))), q)
 
     def _on_obstacles(self, m: ObstacleArray, t: float) -> None:
         self.core.update_obstacles(t, cv.moving_set_from_msg(m))

@@ -9,13 +9,20 @@ Rig file keys (all required unless marked optional)::
       - base_m: [x, y, z]
         links_m: [a1, a2, a3]            # a1 = vertical column (§2.1), all > 0
         joint_limits_rad: [[lo, hi], [lo, hi], [lo, hi]]   # lo < hi
-    cable: {length_m: > 0, radius_m: > 0}
+    cable:
+      length_m: > 0
+      radius_m: > 0
+      stiffness_n_per_m: > 0             # optional, default 1e5: axial stiffness of the whole cable, the
+                                         # physics plant's tension-only spring (spec §15.4, issue 16)
+      damping_ns_per_m: > 0              # optional, default 150: axial damping of the whole cable
     object:
       mass_kg: > 0
       shape: cylinder | sphere
       radius_m: > 0
       height_m: > 0                      # required for a cylinder; optional for a sphere (must be 2*radius)
       attachment: lumped | distinct      # optional, default lumped (§1.2 DESIGN CHOICE)
+      inertia_kgm2: [Ix, Iy, Iz]         # optional, all > 0: principal inertia about the centre of mass
+                                         # (default: the solid shape's, spec §15.2)
     tension_limits_n: [Tmin, Tmax]       # 0 <= Tmin < Tmax
     robot_end_radius_m: > 0
     safety_margin_m: >= 0
@@ -86,22 +93,36 @@ class RobotConfig:
         return np.asarray(self.base_m, dtype=float) + np.array([0.0, 0.0, self.links_m[0]])
 
 
-def _norm_cable(length_m, radius_m, src: str, path: str) -> Dict[str, Any]:
+#: cable axial stiffness (N/m, whole cable) and damping (N s/m) when a rig file gives none [DESIGN CHOICE:
+#: a 5 m, 10 mm synthetic rope is of the order of 1e5 N/m; 150 N s/m damps the cable's own axial mode
+#: (tens of Hz) in a few periods and leaves the payload's pendulum (1-2 Hz) almost undamped]
+DEFAULT_CABLE_STIFFNESS_N_PER_M = 3.0e4
+DEFAULT_CABLE_DAMPING_NS_PER_M = 200.0
+
+
+def _norm_cable(length_m, radius_m, src: str, path: str, stiffness_n_per_m=DEFAULT_CABLE_STIFFNESS_N_PER_M,
+                damping_ns_per_m=DEFAULT_CABLE_DAMPING_NS_PER_M) -> Dict[str, Any]:
     return {
         "length_m": check_number(length_m, src, field_key(path, "length_m"), gt=0),
         "radius_m": check_number(radius_m, src, field_key(path, "radius_m"), gt=0),
+        "stiffness_n_per_m": check_number(stiffness_n_per_m, src, field_key(path, "stiffness_n_per_m"), gt=0),
+        "damping_ns_per_m": check_number(damping_ns_per_m, src, field_key(path, "damping_ns_per_m"), gt=0),
     }
 
 
 @dataclass(frozen=True)
 class CableConfig:
-    """Fixed-length cable (§1.2: L = 5 m, r_c = 0.01 m DESIGN CHOICE)."""
+    """Fixed-length cable (§1.2: L = 5 m, r_c = 0.01 m DESIGN CHOICE); its axial stiffness and damping
+    are the physics plant's (spec §15.4): a cable pulls only when stretched beyond L."""
 
     length_m: float
     radius_m: float
+    stiffness_n_per_m: float = DEFAULT_CABLE_STIFFNESS_N_PER_M
+    damping_ns_per_m: float = DEFAULT_CABLE_DAMPING_NS_PER_M
 
     def __post_init__(self) -> None:
-        for k, v in _norm_cable(self.length_m, self.radius_m, type(self).__name__, "").items():
+        for k, v in _norm_cable(self.length_m, self.radius_m, type(self).__name__, "", self.stiffness_n_per_m,
+                                self.damping_ns_per_m).items():
             object.__setattr__(self, k, v)
 
 
@@ -109,7 +130,8 @@ _OBJECT_SHAPES = ("cylinder", "sphere")
 _ATTACHMENTS = ("lumped", "distinct")
 
 
-def _norm_object(mass_kg, shape, radius_m, height_m, attachment, src: str, path: str) -> Dict[str, Any]:
+def _norm_object(mass_kg, shape, radius_m, height_m, attachment, src: str, path: str,
+                 inertia_kgm2=None) -> Dict[str, Any]:
     mass = check_number(mass_kg, src, field_key(path, "mass_kg"), gt=0)
     kind = check_string(shape, src, field_key(path, "shape"), _OBJECT_SHAPES)
     r = check_number(radius_m, src, field_key(path, "radius_m"), gt=0)
@@ -127,7 +149,15 @@ def _norm_object(mass_kg, shape, radius_m, height_m, attachment, src: str, path:
                 raise fail(src, hp, f"for a sphere must equal 2*radius_m = {2.0 * r!r}, got {h!r}")
             h = 2.0 * r
     att = check_string(attachment, src, field_key(path, "attachment"), _ATTACHMENTS)
-    return {"mass_kg": mass, "shape": kind, "radius_m": r, "height_m": h, "attachment": att}
+    inertia = None
+    if inertia_kgm2 is not None:
+        inertia = check_vec3(inertia_kgm2, src, field_key(path, "inertia_kgm2"), gt=0)
+        a, b, c = sorted(inertia)
+        if not c <= a + b:
+            raise fail(src, field_key(path, "inertia_kgm2"), f"principal moments {list(inertia)} violate the "
+                       f"triangle inequality (no rigid body has them)")
+    return {"mass_kg": mass, "shape": kind, "radius_m": r, "height_m": h, "attachment": att,
+            "inertia_override_kgm2": inertia}
 
 
 def _equal_azimuths(n: int) -> np.ndarray:
@@ -147,10 +177,11 @@ class ObjectConfig:
     radius_m: float
     height_m: Optional[float] = None
     attachment: str = "lumped"
+    inertia_override_kgm2: Optional[Vec3] = None  # rig file object.inertia_kgm2; None: the solid shape's
 
     def __post_init__(self) -> None:
         norm = _norm_object(self.mass_kg, self.shape, self.radius_m, self.height_m, self.attachment,
-                            type(self).__name__, "")
+                            type(self).__name__, "", self.inertia_override_kgm2)
         for k, v in norm.items():
             object.__setattr__(self, k, v)
 
@@ -168,7 +199,10 @@ class ObjectConfig:
 
     @property
     def inertia_kgm2(self) -> np.ndarray:
-        """Principal inertia (I_x, I_y, I_z) about the centre of mass (§1.2: solid cylinder / solid sphere)."""
+        """Principal inertia (I_x, I_y, I_z) about the centre of mass: the rig file's ``inertia_kgm2`` or the
+        solid shape's (§1.2 / §15.2: solid cylinder m(3r² + h²)/12, m r²/2; solid sphere 2 m r²/5)."""
+        if self.inertia_override_kgm2 is not None:
+            return np.array(self.inertia_override_kgm2, dtype=float)
         m, r, h = self.mass_kg, self.radius_m, self.height_m
         if self.shape == "cylinder":
             ixy = m * (3.0 * r ** 2 + h ** 2) / 12.0
@@ -257,6 +291,9 @@ def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_en
     out["tension_band_margin"] = margin
     lo, hi = tension_band((tmin, tmax), margin)
     floor = obj.mass_kg * out["gravity_mps2"] / len(robots_l)  # vertical cables: the lowest level there is
+    if not floor < tmax:
+        raise fail(src, tp, f"T_max {tmax!r} N cannot hold the payload at rest: even vertical cables carry "
+                   f"m g / n = {floor:.4g} N each")
     tt = field_key(path, "tension_target_n")
     if tension_target_n is None:
         target = floor / math.cos(DEFAULT_TARGET_CABLE_ANGLE_RAD)
@@ -402,11 +439,14 @@ def rig_from_dict(raw: Any, source: str = "<dict>") -> RigConfig:
         p = field_index("robots", i)
         check_mapping(r, src, p, ("base_m", "links_m", "joint_limits_rad"))
         robots.append(RobotConfig(**_norm_robot(r["base_m"], r["links_m"], r["joint_limits_rad"], src, p)))
-    c = check_mapping(raw["cable"], src, "cable", ("length_m", "radius_m"))
-    cable = CableConfig(**_norm_cable(c["length_m"], c["radius_m"], src, "cable"))
-    o = check_mapping(raw["object"], src, "object", ("mass_kg", "shape", "radius_m"), ("height_m", "attachment"))
+    c = check_mapping(raw["cable"], src, "cable", ("length_m", "radius_m"), ("stiffness_n_per_m", "damping_ns_per_m"))
+    cable = CableConfig(**_norm_cable(c["length_m"], c["radius_m"], src, "cable",
+                                      c.get("stiffness_n_per_m", DEFAULT_CABLE_STIFFNESS_N_PER_M),
+                                      c.get("damping_ns_per_m", DEFAULT_CABLE_DAMPING_NS_PER_M)))
+    o = check_mapping(raw["object"], src, "object", ("mass_kg", "shape", "radius_m"),
+                      ("height_m", "attachment", "inertia_kgm2"))
     obj = ObjectConfig(**_norm_object(o["mass_kg"], o["shape"], o["radius_m"], o.get("height_m"),
-                                      o.get("attachment", "lumped"), src, "object"))
+                                      o.get("attachment", "lumped"), src, "object", o.get("inertia_kgm2")))
     norm = _norm_rig(raw["name"], raw["gravity_mps2"], robots, cable, obj, raw["tension_limits_n"],
                      raw["robot_end_radius_m"], raw["safety_margin_m"], raw["min_robot_separation_m"], src, "",
                      raw.get("tension_target_n"), raw.get("tension_band_margin", DEFAULT_TENSION_BAND_MARGIN))
@@ -420,12 +460,15 @@ def rig_to_dict(rig: RigConfig) -> Dict[str, Any]:
     if rig.object.shape == "cylinder":
         obj["height_m"] = rig.object.height_m
     obj["attachment"] = rig.object.attachment
+    if rig.object.inertia_override_kgm2 is not None:
+        obj["inertia_kgm2"] = list(rig.object.inertia_override_kgm2)
     return {
         "name": rig.name,
         "gravity_mps2": rig.gravity_mps2,
         "robots": [{"base_m": list(r.base_m), "links_m": list(r.links_m),
                     "joint_limits_rad": [list(p) for p in r.joint_limits_rad]} for r in rig.robots],
-        "cable": {"length_m": rig.cable.length_m, "radius_m": rig.cable.radius_m},
+        "cable": {"length_m": rig.cable.length_m, "radius_m": rig.cable.radius_m,
+                  "stiffness_n_per_m": rig.cable.stiffness_n_per_m, "damping_ns_per_m": rig.cable.damping_ns_per_m},
         "object": obj,
         "tension_limits_n": list(rig.tension_limits_n),
         "robot_end_radius_m": rig.robot_end_radius_m,

@@ -4,6 +4,7 @@ point/body/segment distances and penetration sums. Pure numpy; no ROS imports.""
 from .distances import (BodyPenetration, as_points, body_distances, body_penetration_sums,
                         moving_body_penetration_sums, point_distances, shape_distance)
 from .obstacle_set import ObstacleSet
+from .rotation import rotation_from_quaternion, tilt_rad
 from .segments import min_segment_distances, segment_distances
 from .shapes import (KIND_CUBOID, KIND_CYLINDER, KIND_NAMES, KIND_SPHERE, Cuboid, Cylinder, Shape, Sphere,
                      Vec3, as_vec3, bounding_radius, check_cuboid_divisor, inflated, shape_parameters)
@@ -18,5 +19,5 @@ __all__ = [
     "as_points", "point_distances", "body_distances", "shape_distance", "body_penetration_sums",
     "BodyPenetration", "moving_body_penetration_sums",
     "segment_distances", "min_segment_distances",
-    "cross3",
+    "cross3", "rotation_from_quaternion", "tilt_rad",
 ]

@@ -25,6 +25,7 @@ class ObjectSample:
     valid: bool
     sequence: int
     timestamp_ns: int
+    orientation_wxyz: Tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
 
 
 class ObjectTrackerCore(DeviceStreamCore):
@@ -38,7 +39,8 @@ class ObjectTrackerCore(DeviceStreamCore):
         if frame is None:
             return None
         m: ObjectPose = frame.message  # type: ignore[assignment]
-        return ObjectSample(m.position_m, m.velocity_mps, m.valid, frame.sequence, frame.timestamp_ns)
+        return ObjectSample(m.position_m, m.velocity_mps, m.valid, frame.sequence, frame.timestamp_ns,
+                            m.orientation_wxyz)
 
     def stats(self) -> Dict[str, Any]:
         return self.frame_stats()

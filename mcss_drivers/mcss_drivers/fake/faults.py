@@ -46,6 +46,8 @@ class FaultSwitches:
     Tension sensor: ``tension_silent`` (no readings), ``tension_stuck`` (frozen at the last value it
     reported), ``tension_noisy`` (extra Gaussian noise of ``tension_noisy_std_n``),
     ``tension_out_of_range`` (reports ``tension_out_of_range_n``; None = 1.5 × the sensor full scale).
+    Cable: ``cable_slack_m`` lengthens the cable by this much (m, >= 0; the MuJoCo plant only): it goes
+    slack and the payload settles on the others.
     Motion card: ``motion_drop_fraction`` (probability that a datagram, in or out, is lost),
     ``motion_late_s`` (outgoing frames delivered this much late), ``motion_silent``. Trackers:
     ``tracker_silent`` (object tracker), ``obstacle_tracker_silent``. The motion and tension switches
@@ -58,6 +60,7 @@ class FaultSwitches:
     tension_noisy_std_n: float = 5.0
     tension_out_of_range: bool = False
     tension_out_of_range_n: Optional[float] = None
+    cable_slack_m: float = 0.0
     motion_drop_fraction: float = 0.0
     motion_late_s: float = 0.0
     motion_silent: bool = False
@@ -73,6 +76,7 @@ class FaultSwitches:
                      "motion_silent", "tracker_silent", "obstacle_tracker_silent"):
             put(name, val.boolean)
         put("tension_noisy_std_n", val.non_negative)
+        put("cable_slack_m", val.non_negative)
         if self.tension_out_of_range_n is not None:
             put("tension_out_of_range_n", val.number)
         put("motion_drop_fraction", val.fraction)
@@ -95,7 +99,8 @@ class FaultSwitches:
         if self.applies_to(robot_index):
             return self
         return dataclasses.replace(self, tension_silent=False, tension_stuck=False, tension_noisy=False,
-                                   tension_out_of_range=False, motion_drop_fraction=0.0, motion_late_s=0.0,
+                                   tension_out_of_range=False, cable_slack_m=0.0, motion_drop_fraction=0.0,
+                                   motion_late_s=0.0,
                                    motion_silent=False)
 
 

@@ -216,6 +216,14 @@ class FakeMotionCard(StreamingDevice):
             if np.array(again).tobytes() == np.stack([self._q, self._v], axis=1).tobytes():
                 self._fixed_point_h = h
 
+    def follow(self, joints_rad, velocities_radps, dt_s: float) -> None:
+        """The joints after ``dt_s`` as a plant that runs this card's servo gives them (the MuJoCo
+        plant's position actuators): the card reports them instead of integrating its own servo."""
+        dt = val.positive(dt_s, "dt_s")
+        self._q = val.array(joints_rad, "joints_rad", (3,)).copy()
+        self._v = val.array(velocities_radps, "velocities_radps", (3,)).copy()
+        self.time_s += dt
+
     def _substep_coefficients(self, h: float):
         if self.servo_order == 1:
             return math.exp(-self.natural_frequency_radps * h)

@@ -30,11 +30,13 @@ class FakeObjectTracker(StreamingDevice):
                          late_queue_capacity=late_queue_capacity)
         self._last_position = np.zeros(3)
 
-    def measure(self, position_m, velocity_mps, valid: bool = True) -> ObjectPose:
-        """A noisy pose; an invalid object state (no equilibrium) is reported with ``valid`` False at the
-        last valid position."""
+    def measure(self, position_m, velocity_mps, valid: bool = True, orientation_wxyz=None) -> ObjectPose:
+        """A noisy pose (the orientation exact: ``orientation_wxyz``, default upright); an invalid object
+        state (no equilibrium) is reported with ``valid`` False at the last valid position."""
         if not valid:
             return ObjectPose(tuple(self._last_position), (0.0, 0.0, 0.0), False)
+        quat = (1.0, 0.0, 0.0, 0.0) if orientation_wxyz is None else tuple(
+            float(v) for v in np.asarray(orientation_wxyz, dtype=float) / np.linalg.norm(orientation_wxyz))
         p = val.array(position_m, "position_m", (3,))
         v = val.array(velocity_mps, "velocity_mps", (3,))
         self._last_position = p.copy()
@@ -42,9 +44,9 @@ class FakeObjectTracker(StreamingDevice):
             p = p + self._rng.normal(0.0, self.position_noise_std_m, 3)
         if self.velocity_noise_std_mps > 0.0:
             v = v + self._rng.normal(0.0, self.velocity_noise_std_mps, 3)
-        return ObjectPose(tuple(p), tuple(v), True)
+        return ObjectPose(tuple(p), tuple(v), True, quat)
 
-    def outgoing(self, t_s: float, position_m, velocity_mps, valid: bool = True) -> List[bytes]:
+    def outgoing(self, t_s: float, position_m, velocity_mps, valid: bool = True, orientation_wxyz=None) -> List[bytes]:
         """OBJECT_POSE frames due at ``t_s`` (and late frames whose delivery time has come)."""
-        return self._sender.stream(t_s, lambda: self.measure(position_m, velocity_mps, valid),
+        return self._sender.stream(t_s, lambda: self.measure(position_m, velocity_mps, valid, orientation_wxyz),
                                    silent=self.faults.tracker_silent)

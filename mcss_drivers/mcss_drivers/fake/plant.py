@@ -5,8 +5,8 @@ Pure: numpy only. The quasi-static plant is :class:`mcss_drivers.fake.quasi_stat
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, field
+from typing import Optional, Protocol
 
 import numpy as np
 
@@ -41,7 +41,9 @@ class PlantState:
 
     ends_m (n, 3) robot ends; attachment_m (3,) cable junction A; object_m (3,) object centre
     (``object_ok`` False: no pose exists, e.g. no equilibrium; A and the centre are then NaN);
-    object_velocity_mps, object_accel_mps2 (3,); tensions the physical cable tensions.
+    object_velocity_mps, object_accel_mps2 (3,); tensions the physical cable tensions;
+    object_quat_wxyz (4,) the payload's orientation (None: upright, the quasi-static model); joints_rad,
+    joint_velocities_radps (n, 3): the arms' state when the plant drives the joints (None otherwise).
     """
 
     ends_m: np.ndarray
@@ -51,10 +53,21 @@ class PlantState:
     object_accel_mps2: np.ndarray
     tensions: CableTensions
     object_ok: bool
+    object_quat_wxyz: Optional[np.ndarray] = None
+    joints_rad: Optional[np.ndarray] = None
+    joint_velocities_radps: Optional[np.ndarray] = None
 
 
 class Plant(Protocol):
-    """The physics behind the emulated sensors, as :class:`FakeRig` uses it."""
+    """The physics behind the emulated sensors, as :class:`FakeRig` uses it. ``name``: the plant's name
+    in the truth log. A plant with ``drives_joints`` False is given the joints the cards integrate
+    (:meth:`advance`); one with ``drives_joints`` True runs the servos itself
+    (``advance_servos(targets_rad, speed_limits_radps, dt_s) -> PlantState``, the joints in the state)
+    and may take ``set_cable_extensions`` and ``set_obstacle_positions``
+    (:class:`mcss_drivers.fake.mujoco_plant.MujocoPlant`)."""
+
+    name: str
+    drives_joints: bool
 
     def advance(self, joints_rad: np.ndarray, dt_s: float) -> PlantState:
         """The plant ``dt_s`` s (> 0; 0 for the first state, at rest) after the previous call, the robot
@@ -79,3 +92,4 @@ class RigState:
     physics_ok: bool  # an equilibrium exists and the tensions are defined
     obstacle_time_s: float  # the time the dynamic obstacles follow (obstacle clock, FakeRigOptions)
     obstacle_positions_m: np.ndarray  # (m, 3) true reference points of the dynamic obstacles (no noise)
+    object_quat_wxyz: np.ndarray = field(default_factory=lambda: frozen_array((1.0, 0.0, 0.0, 0.0)))  # (4,)

@@ -1,14 +1,16 @@
 """fake_rig: the hardware emulator as a process on loopback UDP (architecture §3). Not a ROS node.
 
-``fake_rig --params FILE [--scenario S] [--rig R] [--udp-base-port P] [--seed N] [--log FILE]``
+``fake_rig --params FILE [--scenario S] [--rig R] [--plant mujoco|quasi-static] [--udp-base-port P] [--seed N]
+[--log FILE]``
 (a trailing ``--ros-args ...`` tail is ignored, so a launch file can start it like a node).
 Settings come from the params file's ``/**`` and ``fake_rig`` sections
-(``mcss_core.graph.load_params`` / ``node_params``: scenario, rig, udp_base_port, device_host, seed,
+(``mcss_core.graph.load_params`` / ``node_params``: scenario, rig, plant, udp_base_port, device_host, seed,
 physics_rate_hz, obstacle_clock, motion_threshold_m and the device stream rates joint_state_rate_hz,
 tension_rate_hz, object_rate_hz, obstacle_rate_hz); command-line flags override them.
 
 It builds :class:`mcss_drivers.fake.FakeRig` for the scenario (``rng =
-numpy.random.default_rng(seed)``), binds one :class:`~mcss_drivers.transport.UdpEndpoint` per motion
+numpy.random.default_rng(seed)``) on the plant ``plant`` ('mujoco', the default: rigid-body physics with a
+step of at most 1 ms, :mod:`mcss_drivers.fake.mujoco_plant`; 'quasi-static': the statics of spec §2.4), binds one :class:`~mcss_drivers.transport.UdpEndpoint` per motion
 card at ``UdpPorts.motion_card(k)`` and one sensor source at ``UdpPorts.sensor_source()`` (host
 ``device_host``, loopback only) and runs at ``physics_rate_hz`` on the monotonic wall clock, one
 wake-up per tick (:meth:`FakeRigProcess.pump`): it sleeps until the tick, hands every datagram that
@@ -33,8 +35,10 @@ Output: ``fake_rig: ready scenario=<name> robots=<n> udp_base_port=<p>`` on stdo
 SIGTERM/SIGINT (or after ``--duration-s``) one JSON line of final statistics (see
 :meth:`FakeRigProcess.stats`), exit 0. A bad parameter or file: one line on stderr, exit 2.
 ``--log FILE``: JSON lines of the ground truth at 10 Hz of emulator time: a ``header`` record (scenario,
-rig, limits, obstacles), ``state`` records (time, object, robot ends, joints, physical tensions, taut
-cables, obstacle time and true obstacle positions) and a ``final`` record (the statistics).
+rig, plant, its version and physics step, limits, obstacles), ``state`` records (time, object centre and
+orientation, robot ends, joints, physical tensions, taut cables, obstacle time and true obstacle
+positions, and with the mujoco plant ``contacts``: every part of the system inside an obstacle) and a
+``final`` record (the statistics).
 Pure: no rclpy (it is hardware).
 """
 from __future__ import annotations
@@ -55,6 +59,7 @@ import numpy as np
 
 from mcss_core import validation as val
 from mcss_core.config import shape_to_dict
+from mcss_core.geometry import ObstacleSet
 from mcss_core.graph import ParamsError, UdpPorts, load_params, node_params
 from mcss_core.params import field_spec
 
@@ -62,7 +67,7 @@ from ..driver_core import (COMMON_PARAMS, MOTION_CARD_KEY_FILE, DriverConfigErro
                            motion_card_key)
 from ..transport import TransportError, UdpEndpoint, is_loopback
 from .faults import OBSTACLE_CLOCKS, FakeRigOptions, FaultSwitches, fault_switches_from_json
-from .rig import DeviceKind, DeviceRef, FakeRig, OutgoingFrame
+from .rig import PLANTS, DeviceKind, DeviceRef, FakeRig, OutgoingFrame
 
 __all__ = ["FAKE_RIG_PARAMS", "MAX_STEP_S", "LOG_PERIOD_S", "FakeRigSettings", "parse_args", "settings_from",
            "driver_port", "FakeRigProcess", "main"]
@@ -76,6 +81,8 @@ _O = FakeRigOptions
 FAKE_RIG_PARAMS = COMMON_PARAMS + (  # COMMON_PARAMS carry the device stream rates (mcss_core.freshness)
     ParamSpec("seed", "int", 1, "seed of the emulator's random generator (sensor noise)", 0, 2 ** 31 - 1),
     ParamSpec("physics_rate_hz", "float", 100.0, "Hz; emulator step rate (wall clock; ~2 ms a step)", 10.0, 2000.0),
+    ParamSpec("plant", "string", "mujoco", "the physics behind the devices: 'mujoco' (rigid-body dynamics, steps "
+              "of at most 1 ms) or 'quasi-static' (statics, for fast tests)"),
     field_spec(_O, "obstacle_clock", "'motion': dynamic obstacles start when the object first moves "
                "motion_threshold_m (the scenario's t = 0 is the start of the motion); 'boot': at start"),
     field_spec(_O, "motion_threshold_m", "m; object displacement that starts the obstacle clock", 0.0, 1.0),
@@ -98,6 +105,7 @@ class FakeRigSettings:
     device_host: str = _SPECS["device_host"].default
     seed: int = _SPECS["seed"].default
     physics_rate_hz: float = _SPECS["physics_rate_hz"].default
+    plant: str = _SPECS["plant"].default
     obstacle_clock: str = _SPECS["obstacle_clock"].default
     motion_threshold_m: float = _SPECS["motion_threshold_m"].default
     joint_state_rate_hz: float = _SPECS["joint_state_rate_hz"].default
@@ -122,6 +130,7 @@ def settings_from(values: Mapping[str, Any], own_section: Sequence[str] = (), *,
     v = {name: spec.check(values[name]) if name in values else spec.default for name, spec in _SPECS.items()}
     try:
         val.one_of(v["obstacle_clock"], "parameter obstacle_clock", OBSTACLE_CLOCKS)
+        val.one_of(v["plant"], "parameter plant", PLANTS)
         d = val.non_negative(duration_s, "--duration-s")
     except ValueError as exc:
         raise DriverConfigError(str(exc)) from None
@@ -144,6 +153,7 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--seed", type=int, help="seed of the emulator's noise")
     ap.add_argument("--obstacle-clock", choices=OBSTACLE_CLOCKS, help="'motion' or 'boot'")
     ap.add_argument("--physics-rate-hz", type=float, help="emulator step rate, Hz")
+    ap.add_argument("--plant", choices=PLANTS, help="'mujoco' (default) or 'quasi-static'")
     ap.add_argument("--log", metavar="FILE", help="write the ground truth as JSON lines at 10 Hz")
     ap.add_argument("--duration-s", type=float, default=0.0, help="stop after this many seconds (0 = on a signal)")
     return ap
@@ -168,7 +178,8 @@ def parse_args(argv: Sequence[str]) -> FakeRigSettings:
             if key != "/**" and key.rstrip("/").split("/")[-1] == "fake_rig":
                 own += list(body)
     for flag, name in (("scenario", "scenario"), ("rig", "rig"), ("udp_base_port", "udp_base_port"),
-                       ("seed", "seed"), ("obstacle_clock", "obstacle_clock"), ("physics_rate_hz", "physics_rate_hz")):
+                       ("seed", "seed"), ("obstacle_clock", "obstacle_clock"), ("physics_rate_hz", "physics_rate_hz"),
+                       ("plant", "plant")):
         val = getattr(ns, flag)
         if val is not None:
             values[name] = val
@@ -216,9 +227,13 @@ class FakeRigProcess:
                                  obstacle_rate_hz=settings.obstacle_rate_hz,
                                  servo_natural_frequency_radps=settings.servo_natural_frequency_radps,
                                  card_max_accel_radps2=settings.card_max_accel_radps2)
+        period = 1.0 / settings.physics_rate_hz
+        # the physics step: the tick in whole steps of at most 1 ms (the mujoco plant; issue 16)
+        self.physics_step_s = period / math.ceil(period / 1e-3 - 1e-9)
         try:
             self.rig = FakeRig.from_scenario(self.scenario, np.random.default_rng(settings.seed), options=options,
-                                             motion_card_key=key)
+                                             motion_card_key=key, plant=settings.plant,
+                                             physics_step_s=self.physics_step_s)
         except ValueError as exc:
             raise DriverConfigError(f"parameter scenario: the fake rig cannot start {self.scenario.name!r} on rig "
                                     f"{self.scenario.rig.name!r}: {exc}") from None
@@ -238,7 +253,8 @@ class FakeRigProcess:
         except BaseException:
             self.close()
             raise
-        self.period_s = 1.0 / settings.physics_rate_hz
+        self.period_s = period
+        self.contact_records = 0
         self.frames_sent = {k.value: 0 for k in DeviceKind}
         self.send_dropped = {k.value: 0 for k in DeviceKind}
         self.datagrams_received = 0
@@ -280,7 +296,16 @@ class FakeRigProcess:
     # -- ground truth --
     def _header(self) -> Dict[str, Any]:
         sc, rig = self.scenario, self.scenario.rig
+        plant = self.rig.plant
+        if plant.name == "mujoco":
+            from .mujoco_plant import mujoco_version
+            version, step = mujoco_version(), plant.timestep_s
+        else:
+            version, step = None, self.period_s
         return {"scenario": sc.name, "rig": rig.name, "n_robots": self.n, "seed": self.settings.seed,
+                "plant": plant.name, "plant_version": version, "physics_step_s": step,
+                "cable_stiffness_n_per_m": rig.cable.stiffness_n_per_m,
+                "cable_damping_ns_per_m": rig.cable.damping_ns_per_m,
                 "udp_base_port": self.settings.udp_base_port, "obstacle_clock": self.settings.obstacle_clock,
                 "motion_threshold_m": self.settings.motion_threshold_m,
                 "tension_limits_n": list(self.tension_limits_n), "cable_length_m": rig.cable.length_m,
@@ -297,7 +322,21 @@ class FakeRigProcess:
                 "ends_m": _arr(st.ends_m), "joints_rad": _arr(st.joints_rad), "tensions_n": _arr(st.tensions_n),
                 "taut": [bool(t) for t in st.taut], "physics_ok": bool(st.physics_ok),
                 "obstacle_time_s": st.obstacle_time_s,
-                "obstacles_m": {i: _arr(p) for i, p in zip(ids, st.obstacle_positions_m)}}
+                "obstacles_m": {i: _arr(p) for i, p in zip(ids, st.obstacle_positions_m)},
+                "object_quat_wxyz": _arr(st.object_quat_wxyz), **self._contacts(st)}
+
+    def _contacts(self, st) -> Dict[str, Any]:
+        """``contacts``: every part of the system inside an obstacle now (a plant that reports them)."""
+        contacts = getattr(self.rig.plant, "contacts", None)
+        if contacts is None:
+            return {}
+        sc = self.scenario
+        ids = [f"static_{i}" for i in range(len(sc.static_obstacles))] + [d.id for d in sc.dynamic_obstacles]
+        shapes = list(sc.static_obstacles) + [d.shape.moved_to(p) for d, p in zip(sc.dynamic_obstacles,
+                                                                                   st.obstacle_positions_m)]
+        found = contacts(ObstacleSet.from_shapes(shapes), ids) if shapes else []
+        self.contact_records += bool(found)
+        return {"contacts": found}
 
     def _write(self, record: Dict[str, Any]) -> None:
         if self._log is not None:
@@ -354,10 +393,10 @@ class FakeRigProcess:
             n += 1
             try:
                 faults = fault_switches_from_json(dg.data)
+                self.rig.set_faults(faults)
             except ValueError as exc:
                 reply = {"ok": False, "error": str(exc)}
             else:
-                self.rig.set_faults(faults)
                 self.fault_changes += 1
                 active = {k: v for k, v in dataclasses.asdict(faults).items()
                           if v != getattr(FaultSwitches(), k)}
@@ -441,6 +480,7 @@ class FakeRigProcess:
                 "tension_min_per_cable_n": _arr(np.where(have, tmin_c, np.nan)),
                 "tension_max_per_cable_n": _arr(np.where(have, tmax_c, np.nan)),
                 "tension_undefined_steps": self.tension_undefined_steps, "tension_left_limits": bool(left),
+                "plant": self.rig.plant.name, "contact_records": self.contact_records,
                 "obstacle_clock": self.settings.obstacle_clock, "motion_started_s": self.rig.motion_started_s,
                 "obstacle_time_s": self.rig.obstacle_time_s}
 

@@ -133,6 +133,9 @@ class QuasiStaticPlant:
     :meth:`advance` (the :class:`~mcss_drivers.fake.plant.Plant` interface) and the equilibrium
     tensions at given ends and object state (:meth:`tensions`)."""
 
+    name = "quasi-static"
+    drives_joints = False
+
     def __init__(self, rig: RigConfig):
         if not isinstance(rig, RigConfig):
             raise ValueError(f"rig: expected RigConfig, got {type(rig).__name__}")

@@ -7,8 +7,12 @@ A process wrapper (:mod:`mcss_drivers.fake.process`) only pumps datagrams: ``Fak
 advances the devices and the physics, ``FakeRig.outgoing(t)`` returns the frames due,
 ``FakeRig.handle(bytes)`` consumes a received frame and returns the immediate replies. Every frame is
 encoded with :mod:`mcss_drivers.protocol`. The physics is a :class:`~mcss_drivers.fake.plant.Plant`
-(by default :class:`~mcss_drivers.fake.quasi_static.QuasiStaticPlant`); the time the dynamic
-obstacles follow is the obstacle clock (:mod:`mcss_drivers.fake.faults`, ``FakeRigOptions``).
+(by default :class:`~mcss_drivers.fake.quasi_static.QuasiStaticPlant`; :func:`make_plant` builds either it
+or the physics plant :class:`~mcss_drivers.fake.mujoco_plant.MujocoPlant`). A plant that drives the joints
+runs the cards' servos itself: each step the cards' targets and speed limits go to the plant and the
+cards report the joints it gives (:meth:`FakeMotionCard.follow`); otherwise the cards integrate their
+servos and the plant is given the joints. The time the dynamic obstacles follow is the obstacle clock
+(:mod:`mcss_drivers.fake.faults`, ``FakeRigOptions``).
 """
 from __future__ import annotations
 
@@ -35,7 +39,10 @@ from .plant import CableTensions, Plant, RigState, frozen_array
 from .quasi_static import QuasiStaticPlant
 from .tension_daq import FakeTensionDaq
 
-__all__ = ["DeviceKind", "DeviceRef", "OutgoingFrame", "FakeRig", "initial_joints_for"]
+__all__ = ["DeviceKind", "DeviceRef", "OutgoingFrame", "FakeRig", "initial_joints_for", "make_plant", "PLANTS"]
+
+#: the plants :func:`make_plant` builds (the fake rig's ``plant`` parameter)
+PLANTS = ("mujoco", "quasi-static")
 
 
 class DeviceKind(str, Enum):
@@ -75,7 +82,7 @@ class FakeRig:
     Use :meth:`from_scenario`. The frames a wrapper receives go to :meth:`handle` (routed by message
     type and device id — JOINT_COMMAND / HEARTBEAT to motion card ``device_id`` — or to ``device``);
     :meth:`outgoing` returns every frame due, tagged with its :class:`DeviceRef`. ``plant``: the physics
-    (None = the quasi-static plant of ``rig``).
+    (None = the quasi-static plant of ``rig``; see :func:`make_plant`).
     """
 
     def __init__(self, rig: RigConfig, dynamic_obstacles: Sequence[DynamicObstacle], rng: np.random.Generator,
@@ -117,6 +124,7 @@ class FakeRig:
                                                     late_queue_capacity=o.late_queue_capacity)
         self._devices = (*self.motion_cards, self.tension_daq, self.object_tracker, self.obstacle_tracker)
         self.plant: Plant = QuasiStaticPlant(rig) if plant is None else plant
+        self._drives = bool(getattr(self.plant, "drives_joints", False))
         self._rejected: Counter = Counter()
         self.time_s = 0.0
         self.set_faults(FaultSwitches() if faults is None else faults)
@@ -131,22 +139,39 @@ class FakeRig:
     @classmethod
     def from_scenario(cls, scenario: Scenario, rng: np.random.Generator, faults: Optional[FaultSwitches] = None,
                       *, initial_joints_rad=None, options: Optional[FakeRigOptions] = None,
-                      motion_card_key: Optional[bytes] = None, plant: Optional[Plant] = None) -> "FakeRig":
+                      motion_card_key: Optional[bytes] = None, plant=None,
+                      physics_step_s: Optional[float] = None) -> "FakeRig":
         """Emulator for ``scenario``: its rig and dynamic obstacles. Unless ``initial_joints_rad`` (n,3)
         is given, the arms start where the object rests at ``scenario.start_m``: robot ends from
         ``mcss_core.statics.place_anchors_rig`` (spec §2.5), joints by IK with the default branch rule
-        (spec §2.2); an infeasible start raises ``ValueError``."""
+        (spec §2.2); an infeasible start raises ``ValueError``. ``plant``: a Plant, a name of
+        :data:`PLANTS` (built by :func:`make_plant` with ``physics_step_s``) or None (quasi-static)."""
         if not isinstance(scenario, Scenario):
             raise ValueError(f"scenario: expected Scenario, got {type(scenario).__name__}")
         rig = scenario.rig
         if initial_joints_rad is None:
-            initial_joints_rad = initial_joints_for(rig, scenario.start_m)
+            try:
+                initial_joints_rad = initial_joints_for(rig, scenario.start_m)
+            except ValueError as exc:
+                raise ValueError(f"start_m: the payload cannot rest there ({exc})") from None
+        if isinstance(plant, str):
+            plant = make_plant(plant, scenario, initial_joints_rad, options, physics_step_s=physics_step_s)
         return cls(rig, scenario.dynamic_obstacles, rng, initial_joints_rad, faults, options=options,
                    motion_card_key=motion_card_key, plant=plant)
 
     # -- faults and state --
     def set_faults(self, faults: FaultSwitches) -> None:
-        self.faults = checked_faults(faults)
+        """Replace the active fault switches (a ``cable_slack_m`` needs a plant with cables that can be
+        lengthened, the MuJoCo plant; ValueError naming the switch otherwise, and nothing changes)."""
+        faults = checked_faults(faults)
+        ext = np.array([faults.for_robot(k).cable_slack_m for k in range(self.rig.n_robots)])
+        setter = getattr(self.plant, "set_cable_extensions", None)
+        if setter is None and np.any(ext > 0.0):
+            raise ValueError(f"FaultSwitches.cable_slack_m: the {getattr(self.plant, 'name', 'quasi-static')} "
+                             f"plant has no cable to lengthen (use the mujoco plant)")
+        if setter is not None:
+            setter(ext)
+        self.faults = faults
         for device in self._devices:
             device.set_faults(faults)
 
@@ -200,13 +225,28 @@ class FakeRig:
         return frozen_array(self.obstacle_tracker.true_positions(self.obstacle_time_s))
 
     def _physics(self, dt: float) -> None:
-        """Advance the plant to the joints now. The :class:`RigState` snapshot is made from what this
-        step computed only when it is read (:attr:`state`): the process reads the tensions every step
-        but the whole snapshot only for the 10 Hz log, and making it (copies, the obstacles' true
-        positions) was ~60 us of every step."""
-        q = np.stack([c.joints_rad for c in self.motion_cards])
-        qd = np.stack([c.velocities_radps for c in self.motion_cards])
-        ps = self._plant_state = self.plant.advance(q, dt)
+        """Advance the plant by ``dt`` (0: the initial state). A plant that drives the joints gets the
+        cards' targets and speed limits and the cards follow its joints; any other gets the joints the
+        cards integrated. The :class:`RigState` snapshot is made from what this step computed only when it
+        is read (:attr:`state`): the process reads the tensions every step but the whole snapshot only
+        for the 10 Hz log, and making it (copies, the obstacles' true positions) was ~60 us of every step."""
+        if self._drives:
+            if dt > 0.0:
+                setter = getattr(self.plant, "set_obstacle_positions", None)
+                if setter is not None and self.obstacle_tracker.obstacles:
+                    setter(self.obstacle_tracker.true_positions(self.obstacle_time_at(self.time_s - dt)))
+                ps = self.plant.advance_servos(np.stack([c.target_rad for c in self.motion_cards]),
+                                               np.stack([c.speed_limits_radps for c in self.motion_cards]), dt)
+                for k, card in enumerate(self.motion_cards):
+                    card.follow(ps.joints_rad[k], ps.joint_velocities_radps[k], dt)
+            else:
+                ps = self.plant.state
+            q, qd = np.asarray(ps.joints_rad), np.asarray(ps.joint_velocities_radps)
+            self._plant_state = ps
+        else:
+            q = np.stack([c.joints_rad for c in self.motion_cards])
+            qd = np.stack([c.velocities_radps for c in self.motion_cards])
+            ps = self._plant_state = self.plant.advance(q, dt)
         self._tensions = ps.tensions
         if ps.object_ok:
             if self._initial_object_m is None:
@@ -225,7 +265,9 @@ class FakeRig:
                         object_velocity_mps=ps.object_velocity_mps, object_accel_mps2=ps.object_accel_mps2,
                         taut=frozen_array(ct.taut, bool), tensions_n=frozen_array(ct.tensions_n),
                         physics_ok=bool(ct.defined), obstacle_time_s=t_obs,
-                        obstacle_positions_m=frozen_array(self.obstacle_tracker.true_positions(t_obs)))
+                        obstacle_positions_m=frozen_array(self.obstacle_tracker.true_positions(t_obs)),
+                        object_quat_wxyz=frozen_array((1.0, 0.0, 0.0, 0.0) if ps.object_quat_wxyz is None
+                                                      else ps.object_quat_wxyz))
 
     def step(self, dt_s: float) -> RigState:
         """Advance every device and the physics by ``dt_s`` > 0; returns the new state."""
@@ -235,8 +277,9 @@ class FakeRig:
     def advance(self, dt_s: float) -> None:
         """:meth:`step` without making the snapshot (the process's loop: it reads :attr:`tensions`)."""
         dt = val.positive(dt_s, "dt_s")
-        for card in self.motion_cards:
-            card.step(dt)
+        if not self._drives:
+            for card in self.motion_cards:
+                card.step(dt)
         self.time_s += dt
         self._physics(dt)
 
@@ -287,7 +330,8 @@ class FakeRig:
         out += [OutgoingFrame(DeviceRef(DeviceKind.TENSION_SENSOR, k), d)
                 for k, d in self.tension_daq.outgoing(t, self._tensions)]
         out += [OutgoingFrame(DeviceRef(DeviceKind.OBJECT_TRACKER), d)
-                for d in self.object_tracker.outgoing(t, obj_m, ps.object_velocity_mps, self._tensions.defined)]
+                for d in self.object_tracker.outgoing(t, obj_m, ps.object_velocity_mps, self._tensions.defined,
+                                                      ps.object_quat_wxyz)]
         out += [OutgoingFrame(DeviceRef(DeviceKind.OBSTACLE_TRACKER), d)
                 for d in self.obstacle_tracker.outgoing(t, self.obstacle_time_at(t), self.obstacles_moving_at(t))]
         return out
@@ -304,3 +348,25 @@ def initial_joints_for(rig: RigConfig, object_m) -> np.ndarray:
     if not np.all(choice.ok):
         raise ValueError(f"object_m: no IK branch within the joint limits for the ends at {H.tolist()}")
     return np.asarray(choice.joints_rad[0], dtype=float)
+
+
+def make_plant(kind: str, scenario: Scenario, initial_joints_rad, options: Optional[FakeRigOptions] = None, *,
+               physics_step_s: Optional[float] = None) -> Plant:
+    """The plant ``kind`` (one of :data:`PLANTS`) for ``scenario`` with the arms at ``initial_joints_rad``:
+    'quasi-static' (:class:`QuasiStaticPlant`) or 'mujoco' (:class:`~mcss_drivers.fake.mujoco_plant.MujocoPlant`
+    with the cards' servo model of ``options``, the scenario's static and moving obstacles, and a physics
+    step of ``physics_step_s``, default and at most 1 ms)."""
+    val.one_of(kind, "plant", PLANTS)
+    if kind == "quasi-static":
+        return QuasiStaticPlant(scenario.rig)
+    from .mujoco_plant import TIMESTEP_S, MujocoPlant  # mujoco is imported only when the plant is used
+    o = FakeRigOptions() if options is None else options
+    if o.servo_order != 2:
+        raise ValueError("servo_order: the mujoco plant's servos are second order (position actuators); "
+                         "servo_order 1 needs the quasi-static plant")
+    step = TIMESTEP_S if physics_step_s is None else val.positive(physics_step_s, "physics_step_s")
+    return MujocoPlant(scenario.rig, initial_joints_rad, natural_frequency_radps=o.servo_natural_frequency_radps,
+                       damping_ratio=o.servo_damping_ratio, max_accel_radps2=o.card_max_accel_radps2,
+                       timestep_s=step,
+                       static_obstacles=scenario.static_obstacles,
+                       dynamic_shapes=[d.shape for d in scenario.dynamic_obstacles])

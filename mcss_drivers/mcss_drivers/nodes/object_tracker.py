@@ -1,7 +1,7 @@
 """object_tracker: the object's position tracker on the ROS graph (namespace /mcss).
 
 OBJECT_POSE frames on 127.0.0.1:UdpPorts.object_tracker() -> ``object_state`` (mcss_msgs/ObjectState,
-frame world, stamp = receive time, valid as the tracker says). Checks in
+frame world, stamp = receive time, valid and orientation as the tracker says). Checks in
 :class:`mcss_drivers.driver_core.ObjectTrackerCore`.
 """
 from __future__ import annotations
@@ -36,7 +36,8 @@ class ObjectTrackerNode(DriverNodeBase, Node):
             with self.lock:
                 s = self.core.receive(dg.data, now)
             if s is not None:
-                self.pub.publish(object_state_msg(s.position_m, s.velocity_mps, s.valid, self.get_clock().now()))
+                self.pub.publish(object_state_msg(s.position_m, s.velocity_mps, s.valid, self.get_clock().now(),
+                                                  s.orientation_wxyz))
 
 
 def main(args=None) -> int:
