@@ -103,7 +103,8 @@
 /**/fake_rig:
   ros__parameters:
     seed: 1                       # sensor noise
-    physics_rate_hz: 100.0        # emulator step rate (~2 ms of Python a step in motion, ~0 at rest)
+    physics_rate_hz: 100.0        # emulator step rate: device ticks; the plant steps 1 ms inside each
+    plant: mujoco                 # the physics: mujoco (rigid-body dynamics, issue 16) | quasi-static (statics)
     servo_natural_frequency_radps: 4.0  # a softer servo filters command timing jitter of the Python graph;
     card_max_accel_radps2: 1.0          # at 8 rad/s single-sample tension spikes below T_min were measured
     obstacle_clock: motion        # "motion": moving obstacles start when the object first moves 5 mm

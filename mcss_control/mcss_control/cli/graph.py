@@ -34,6 +34,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"UDP port plan base (default: the params file's, {DEFAULT_UDP_BASE_PORT})")
     b.add_argument("--log-dir", type=Path, default=None, help="one log file per process (default .ros/mcss/<time>)")
     b.add_argument("--record", type=Path, default=None, help="also record every topic to this MCAP file")
+    b.add_argument("--plant", choices=("mujoco", "quasi-static"), default=None,
+                   help="fake rig only: the physics behind the emulated devices (default: the params file's, "
+                        "mujoco: rigid-body dynamics; quasi-static: statics, for fast tests)")
     b.add_argument("--truth-log", type=Path, default=None,
                    help="fake rig only: JSON-lines ground truth of the emulated rig (10 Hz)")
     b.add_argument("--param", "-p", action="append", default=[], metavar="NAME:=VALUE",
@@ -102,7 +105,8 @@ def run_bringup(args: argparse.Namespace) -> int:
 
     params_file = (args.params_file or find_params_file()).resolve()
     overrides = dict(parse_override(p) for p in args.param)
-    for name, value in (("scenario", args.scenario), ("rig", args.rig), ("udp_base_port", args.udp_base_port)):
+    for name, value in (("scenario", args.scenario), ("rig", args.rig), ("udp_base_port", args.udp_base_port),
+                        ("plant", args.plant)):
         if value is not None:
             overrides[name] = value
     if args.udp_base_port is not None and not 1024 <= args.udp_base_port <= 65135:
