@@ -8,7 +8,9 @@ goals sent one after the other with ``mcss goal`` (the rig's start and goal of t
 rest). Prints per process the CPU in % of one core (idle mean; goals mean and worst 1-s
 window), the totals of the nodes a lab runs (everything but the fake rig; ``bringup`` itself counted) and
 of the fake rig, the whole graph's mean and worst 1-s window during the goals, the fake rig's slip behind
-real time (its final statistics) and the budget of issue 15 with PASS/FAIL per line. The ``mcss goal``
+real time (its final statistics), the plant's real-time factor over every 10 s window of wall time
+(smallest window >= 0.99, issue 16) with the distribution of one emulator step's wall time (the devices
+and 10 ms of physics), and the budget of issues 15 and 16 with PASS/FAIL per line. The ``mcss goal``
 clients are the user's, not the graph's, and are not counted.
 
 Exit 0 whatever the figures (a benchmark reports; it does not judge), 2 when the graph did not start.
@@ -31,6 +33,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 # issue 15's budget, % of one core
 BUDGET = {"lab_idle": 20.0, "fake_idle": 15.0, "graph_goals_mean": 100.0, "graph_goals_window": 150.0}
+MIN_RTF = 0.99  # issue 16: the smallest 10 s window's real-time factor of the plant
 RIG_SCENARIO = {"paper_sim": "scenario1", "lab_rig": "lab"}
 CLK_TCK = os.sysconf("SC_CLK_TCK")
 
@@ -285,7 +288,8 @@ def run(args: argparse.Namespace) -> int:
         final = run_.stop()
     s = summarise(sampler.windows)
     s.update(rig=args.rig, scenario=scenario, goals=results, ready_s=run_.ready_s,
-             fake_rig={k: final.get(k) for k in ("wall_s", "rig_time_s", "slipped_s", "max_catch_up_steps")})
+             fake_rig={k: final.get(k) for k in ("wall_s", "rig_time_s", "slipped_s", "max_catch_up_steps", "plant",
+                                                  "realtime")})
     _print(s)
     if args.json:
         args.json.write_text(json.dumps(s, indent=1, default=str))
@@ -311,9 +315,21 @@ def _print(s: Dict[str, object]) -> None:
     if fr.get("wall_s"):
         print(f"fake rig slip: {fr['slipped_s']:.2f} s behind real time over {fr['wall_s']:.0f} s "
               f"(largest catch-up {fr['max_catch_up_steps']} steps)")
+    rt = fr.get("realtime") or {}
+    if rt.get("rtf_windows"):
+        w = rt["rtf_windows"]
+        st = rt["step_ms"]
+        print(f"plant {fr.get('plant')}: real-time factor over {len(w)} windows of {rt['window_s']:.0f} s: min "
+              f"{min(w):.4f}, mean {sum(w) / len(w):.4f}; one step (devices + 10 ms of physics): median "
+              f"{st['p50']:.2f} ms, p90 {st['p90']:.2f}, p99 {st['p99']:.2f}, max {st['max']:.1f} ms "
+              f"({st['n']} steps)")
     ok = sum(1 for g in s["goals"] if g.get("exit") == 0)
     print(f"goals reached: {ok} of {len(s['goals'])}: " +
           ", ".join(f"{g.get('error_name', g.get('error', '?'))}" for g in s["goals"]))
     print("budget (issue 15):")
     for label, value, limit, passed in budget_lines(s):
         print(f"  {'PASS' if passed else 'FAIL'}  {label}: {value:.1f} % (limit {limit:.0f} %)")
+    rtf = (fr.get("realtime") or {}).get("rtf_min")
+    if rtf is not None:
+        print(f"  {'PASS' if rtf >= MIN_RTF else 'FAIL'}  plant real-time factor, smallest 10 s window (issue 16): "
+              f"{rtf:.4f} (at least {MIN_RTF})")

@@ -219,10 +219,11 @@ class FakeMotionCard(StreamingDevice):
     def follow(self, joints_rad, velocities_radps, dt_s: float) -> None:
         """The joints after ``dt_s`` as a plant that runs this card's servo gives them (the MuJoCo
         plant's position actuators): the card reports them instead of integrating its own servo."""
-        dt = val.positive(dt_s, "dt_s")
-        self._q = val.array(joints_rad, "joints_rad", (3,)).copy()
-        self._v = val.array(velocities_radps, "velocities_radps", (3,)).copy()
-        self.time_s += dt
+        q, v = np.array(joints_rad, dtype=float), np.array(velocities_radps, dtype=float)
+        if q.shape != (3,) or v.shape != (3,):
+            raise ValueError(f"joints_rad, velocities_radps: expected shape (3,), got {q.shape}, {v.shape}")
+        self._q, self._v = q, v
+        self.time_s += float(dt_s)
 
     def _substep_coefficients(self, h: float):
         if self.servo_order == 1:

@@ -274,6 +274,9 @@ class MujocoPlant:
         self._ends = np.array([m.site(f"r{k}_end").id for k in range(n)])
         self._cables = np.array([m.tendon(f"cable{k}").id for k in range(n)])
         self._force_adr = np.array([m.sensor(f"cable{k}_force").adr[0] for k in range(n)])
+        if not np.array_equal(self._force_adr, self._force_adr[0] + np.arange(n)):  # pragma: no cover
+            raise RuntimeError("the cable force sensors are not contiguous")
+        self._force_slice = (int(self._force_adr[0]), int(self._force_adr[0]) + n)
         self._mocap = np.array([m.body(f"dyn{i}").mocapid[0] for i in range(len(self._dynamic_shapes))], dtype=int)
         self.extension_m = np.zeros(n)
         # start: the arms at q0, the payload hanging at rest, just taut; settle the cables' stretch
@@ -326,21 +329,27 @@ class MujocoPlant:
         ``targets_rad`` (n, 3) within the joint limits at no more than ``speed_limits_radps`` (n, 3); the
         cable forces of the returned state are their means over the interval."""
         m, d = self.model, self.data
-        dt = val.positive(dt_s, "dt_s")
-        tgt = np.clip(val.array(targets_rad, "targets_rad", (self.n_cables, 3)), self._lo, self._hi)
-        vlim = val.array(speed_limits_radps, "speed_limits_radps", (self.n_cables, 3))
-        if np.any(vlim <= 0.0):
-            raise ValueError("speed_limits_radps: must be positive")
+        dt = float(dt_s)
+        tgt, vlim = np.asarray(targets_rad, dtype=float), np.asarray(speed_limits_radps, dtype=float)
+        shape = (self.n_cables, 3)
+        if tgt.shape != shape or vlim.shape != shape or not dt > 0.0:  # the fake rig's own arrays: cheap checks
+            raise ValueError(f"targets_rad, speed_limits_radps: expected shape {shape} and dt_s > 0, got "
+                             f"{tgt.shape}, {vlim.shape}, {dt_s!r}")
+        if not (vlim > 0.0).all() or not np.isfinite(tgt).all():
+            raise ValueError("speed_limits_radps: must be positive; targets_rad: must be finite")
+        tgt = np.clip(tgt, self._lo, self._hi)
         q = d.qpos[self._qadr]
         reach = self._lag_per_speed_s * vlim
         d.ctrl[self._act] = np.clip(q + np.clip(tgt - q, -reach, reach), self._lo, self._hi)
         self._targets = tgt
         n_steps = max(1, int(round(dt / self.timestep_s)))
         force = np.zeros(self.n_cables)
-        adr = self._force_adr
+        a, b = self._force_slice
+        sensor = d.sensordata
+        step = mujoco.mj_step
         for _ in range(n_steps):
-            mujoco.mj_step(m, d)
-            force += d.sensordata[adr]
+            step(m, d)
+            np.add(force, sensor[a:b], out=force)
         self.steps += n_steps
         self._check("step")
         self._force = force / n_steps

@@ -73,6 +73,7 @@ __all__ = ["FAKE_RIG_PARAMS", "MAX_STEP_S", "LOG_PERIOD_S", "FakeRigSettings", "
            "driver_port", "FakeRigProcess", "main"]
 
 MAX_STEP_S = 0.1  # s; largest wall-time backlog caught up at once (10 steps, about 20 ms of CPU)
+RTF_WINDOW_S = 10.0  # s of wall time per real-time-factor window (issue 16's benchmark)
 LOG_PERIOD_S = 0.1
 DRIVER_HOST = "127.0.0.1"
 
@@ -263,6 +264,8 @@ class FakeRigProcess:
         self.ticks = 0
         self.slipped_s = 0.0
         self.max_catch_up_steps = 0
+        self.step_times_s: List[float] = []  # wall time of each emulator step (devices + plant)
+        self.rtf_windows: List[float] = []  # emulator time / wall time over each RTF_WINDOW_S of wall time
         tmin, tmax = self.scenario.rig.tension_limits_n
         self.tension_limits_n = (float(tmin), float(tmax))
         self._tmin_per_cable = np.full(self.n, np.inf)
@@ -270,6 +273,7 @@ class FakeRigProcess:
         self.tension_undefined_steps = 0
         self._t0 = clock()
         self._t_sim = self._t0  # wall time up to which the emulator has been stepped
+        self._window = (self._t0, 0.0)  # (wall, emulator time) at the start of the current RTF window
         self._next_tick = self._t0 + self.period_s
         self._next_log_s = 0.0
         self._last_logged_s = -math.inf
@@ -409,7 +413,10 @@ class FakeRigProcess:
         """Advance the emulator by ``n_steps`` fixed steps of 1/physics_rate_hz, then send the frames due
         (a device's missed emission slots are skipped, not burst)."""
         for _ in range(int(n_steps)):
+            t = time.perf_counter()
             self.rig.advance(self.period_s)
+            if len(self.step_times_s) < 1_000_000:
+                self.step_times_s.append(time.perf_counter() - t)
             self.steps += 1
             self._record_tensions()
             if self._log is not None and self.rig.time_s >= self._next_log_s - 1e-9:
@@ -446,6 +453,10 @@ class FakeRigProcess:
                 self.step(n)
                 self._t_sim += n * self.period_s
             self._next_tick = self._t_sim + self.period_s
+            w0, e0 = self._window
+            if now - w0 >= RTF_WINDOW_S:
+                self.rtf_windows.append((self.rig.time_s - e0) / (now - w0))
+                self._window = (now, self.rig.time_s)
 
     def run(self, should_stop: Callable[[], bool]) -> None:
         end = self._t0 + self.settings.duration_s if self.settings.duration_s > 0.0 else math.inf
@@ -481,8 +492,21 @@ class FakeRigProcess:
                 "tension_max_per_cable_n": _arr(np.where(have, tmax_c, np.nan)),
                 "tension_undefined_steps": self.tension_undefined_steps, "tension_left_limits": bool(left),
                 "plant": self.rig.plant.name, "contact_records": self.contact_records,
+                "realtime": self.realtime_stats(),
                 "obstacle_clock": self.settings.obstacle_clock, "motion_started_s": self.rig.motion_started_s,
                 "obstacle_time_s": self.rig.obstacle_time_s}
+
+    def realtime_stats(self) -> Dict[str, Any]:
+        """The emulator against the wall clock: the real-time factor (emulator time / wall time) of every
+        full :data:`RTF_WINDOW_S` window of the run and its minimum (1.0 = on time; a window with slip is
+        below), and the wall time of one emulator step (all devices and the plant's ``period_s`` of
+        physics) as percentiles, ms."""
+        st = np.asarray(self.step_times_s) * 1e3
+        pct = {f"p{q}": float(np.percentile(st, q)) for q in (50, 90, 99)} if st.size else {}
+        return {"window_s": RTF_WINDOW_S, "rtf_windows": [round(r, 5) for r in self.rtf_windows],
+                "rtf_min": min(self.rtf_windows) if self.rtf_windows else None,
+                "step_ms": {**pct, "max": float(st.max()) if st.size else None, "mean": float(st.mean()) if st.size else None,
+                            "n": int(st.size)}}
 
     def finish(self) -> Dict[str, Any]:
         """Stats, written as the log's final record; closes the log and the sockets."""

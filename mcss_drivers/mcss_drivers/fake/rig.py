@@ -125,6 +125,7 @@ class FakeRig:
         self._devices = (*self.motion_cards, self.tension_daq, self.object_tracker, self.obstacle_tracker)
         self.plant: Plant = QuasiStaticPlant(rig) if plant is None else plant
         self._drives = bool(getattr(self.plant, "drives_joints", False))
+        self._plant_obstacle_time: Optional[float] = None
         self._rejected: Counter = Counter()
         self.time_s = 0.0
         self.set_faults(FaultSwitches() if faults is None else faults)
@@ -233,8 +234,10 @@ class FakeRig:
         if self._drives:
             if dt > 0.0:
                 setter = getattr(self.plant, "set_obstacle_positions", None)
-                if setter is not None and self.obstacle_tracker.obstacles:
-                    setter(self.obstacle_tracker.true_positions(self.obstacle_time_at(self.time_s - dt)))
+                t_obs = self.obstacle_time_at(self.time_s - dt)
+                if setter is not None and self.obstacle_tracker.obstacles and t_obs != self._plant_obstacle_time:
+                    setter(self.obstacle_tracker.true_positions(t_obs))  # only when the obstacle clock moved
+                    self._plant_obstacle_time = t_obs
                 ps = self.plant.advance_servos(np.stack([c.target_rad for c in self.motion_cards]),
                                                np.stack([c.speed_limits_radps for c in self.motion_cards]), dt)
                 for k, card in enumerate(self.motion_cards):
