@@ -19,7 +19,8 @@ Handler = Callable[[argparse.Namespace], int]
 
 #: Modules that each add sub-commands through a ``register(subparsers)`` function, in help order.
 COMMAND_MODULES = ("mcss_control.cli.scenario", "mcss_control.cli.demo", "mcss_control.cli.plan",
-                   "mcss_control.cli.bench", "mcss_control.cli.graph", "mcss_control.cli.dqn")
+                   "mcss_control.cli.replay", "mcss_control.cli.bench", "mcss_control.cli.graph",
+                   "mcss_control.cli.dqn")
 
 
 class _HelpFormatter(argparse.HelpFormatter):

@@ -66,7 +66,7 @@ from mcss_core.errors import ErrorCode
 
 from . import step_guard as guard
 
-__all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator"]
+__all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator", "max_joint_speeds"]
 
 
 @dataclass(frozen=True)
@@ -87,6 +87,14 @@ class OnlineParams:
                             ("min_speed_radps", val.non_negative), ("joint_limit_margin_rad", val.non_negative),
                             ("max_joint_step_rad", val.positive), ("level_weight", val.non_negative)):
             object.__setattr__(self, name, check(getattr(self, name), name))
+
+
+def max_joint_speeds(joint_steps_rad, dt_s: float, params: OnlineParams) -> np.ndarray:
+    """The max joint speeds sent with a setpoint's commands (module docstring): ``speed_margin`` ·
+    |Δφ| / Δt per joint, at least ``min_speed_radps`` (the motion-card driver then caps them). One
+    definition: the coordinator's solutions and ``mcss replay``'s command path use it."""
+    return np.maximum(params.speed_margin * np.abs(np.asarray(joint_steps_rad, dtype=float)) / float(dt_s),
+                      params.min_speed_radps)
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,7 +183,7 @@ class OnlineCoordinator:
             if isinstance(again, SetpointSolution) or guard.jumps(again[3], max_step):
                 return self._infeasible(ErrorCode.UNREACHABLE, guard.refusal_reason(H, dq, max_step), P, q, T, t0)
             P, q, T, dq = again
-        speeds = np.maximum(self.params.speed_margin * dq / float(dt_s), self.params.min_speed_radps)
+        speeds = max_joint_speeds(dq, dt_s, self.params)
         self.ends_m, self.joints_rad = P, q
         return SetpointSolution(P, q, T, speeds, True, ErrorCode.NONE, "", time.perf_counter() - t0)
 

@@ -22,7 +22,7 @@ from mcss_core.errors import ErrorCode
 
 from .online import OnlineCoordinator, OnlineParams
 
-__all__ = ["PathPreview", "preview_path"]
+__all__ = ["PathPreview", "preview_path", "resample_at_period"]
 
 
 @dataclass(frozen=True)
@@ -56,6 +56,20 @@ class PathPreview:
                 f"{np.round(self.failed_position_m, 3).tolist()}: {self.reason}")
 
 
+def resample_at_period(times_s: np.ndarray, values: np.ndarray, period_s: float):
+    """(t (M,), values (M, ...)): ``values`` (K, ...) given at ``times_s`` (K,) resampled every ``period_s``
+    from the first time, linear between the samples and the last sample held after the last time (the
+    last resampled time is the first at or after it). The coordinator gets one setpoint per control
+    period whatever a path's sampling: :func:`preview_path` and ``mcss replay`` see the path this way."""
+    t0 = np.asarray(times_s, dtype=float)
+    v0 = np.asarray(values, dtype=float)
+    n = int(np.ceil((t0[-1] - t0[0]) / period_s - 1e-9))
+    t = t0[0] + period_s * np.arange(n + 1)
+    flat = v0.reshape(len(t0), -1)
+    out = np.stack([np.interp(t, t0, flat[:, j]) for j in range(flat.shape[1])], axis=1)  # np.interp holds the end
+    return t, out.reshape((len(t),) + v0.shape[1:])
+
+
 def preview_path(rig: RigConfig, params: Optional[OnlineParams], joints_rad, positions_m, times_s,
                  control_period_s: float = 0.1) -> PathPreview:
     """Run the online coordination along ``positions_m`` (K,3) at ``times_s`` (K,) (strictly increasing),
@@ -73,9 +87,7 @@ def preview_path(rig: RigConfig, params: Optional[OnlineParams], joints_rad, pos
     if np.any(np.diff(t0) <= 0.0):
         raise ValueError("times_s: must be strictly increasing")
     period = val.positive(control_period_s, "control_period_s")
-    n = int(np.ceil((t0[-1] - t0[0]) / period - 1e-9))
-    t = t0[0] + period * np.arange(n + 1)
-    P = np.stack([np.interp(t, t0, P0[:, j]) for j in range(3)], axis=1)  # np.interp holds the end pose
+    t, P = resample_at_period(t0, P0, period)
     dt = np.diff(t)
     v = np.diff(P, axis=0) / dt[:, None]  # over each interval, as the local planner's reference velocity
     acc = np.zeros_like(P)

@@ -292,7 +292,18 @@ class MujocoPlant:
         d.qpos[self._pq + 3:self._pq + 7] = (1.0, 0.0, 0.0, 0.0)
         d.ctrl[self._act.ravel()] = q0.ravel()
         self._targets = q0.copy()
-        for _ in range(int(round(val.non_negative(settle_s, "settle_s") / self.timestep_s))):
+        settle = int(round(val.non_negative(settle_s, "settle_s") / self.timestep_s))
+        for _ in range(settle):
+            mujoco.mj_step(m, d)
+        # the arms' deflection under the load moved the ends, and with them swung the payload a little:
+        # hang it upright straight below the settled attachment point, at rest, and let the cables take
+        # their stretch again (a short settle that excites no swing)
+        mujoco.mj_kinematics(m, d)
+        d.qpos[self._pq:self._pq + 3] = d.site_xpos[self._attach] - self._offset - (
+            d.qpos[self._pq:self._pq + 3] - d.xpos[self._body])
+        d.qpos[self._pq + 3:self._pq + 7] = (1.0, 0.0, 0.0, 0.0)
+        d.qvel[:] = 0.0
+        for _ in range(min(settle, int(round(0.2 / self.timestep_s)))):
             mujoco.mj_step(m, d)
         d.qvel[:] = 0.0
         d.qacc_warmstart[:] = 0.0
