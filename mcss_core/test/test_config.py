@@ -539,3 +539,36 @@ def test_scenario_direct_construction_checks():
                  (s.dynamic_obstacles[0], s.dynamic_obstacles[0]))
     shapes = s.dynamic_shapes_at(5.0)
     np.testing.assert_allclose(shapes[0].center_m, s.dynamic_obstacles[0].position_at(5.0))
+
+
+# issue 16 point 7: a rig the physics plant cannot run is refused at load, naming the field
+@pytest.mark.parametrize("edit,field", [
+    (lambda d: d["cable"].update(stiffness_n_per_m=0.0), "cable.stiffness_n_per_m"),
+    (lambda d: d["cable"].update(stiffness_n_per_m=-1.0), "cable.stiffness_n_per_m"),
+    (lambda d: d["cable"].update(damping_ns_per_m=0.0), "cable.damping_ns_per_m"),
+    (lambda d: d["object"].update(mass_kg=0.0), "object.mass_kg"),
+    (lambda d: d["object"].update(inertia_kgm2=[0.1, 0.0, 0.1]), "object.inertia_kgm2"),
+    (lambda d: d["object"].update(inertia_kgm2=[0.1, 0.1, 0.5]), "object.inertia_kgm2"),  # no rigid body
+    (lambda d: d.update(tension_limits_n=[1.0, 30.0], tension_target_n=None), "tension_limits_n"),  # < m g / 3
+])
+def test_a_rig_the_plant_cannot_run_is_refused_naming_the_field(edit, field):
+    d = _rig_dict()
+    edit(d)
+    if d.get("tension_target_n") is None:
+        d.pop("tension_target_n", None)
+    with pytest.raises(ValueError, match=field.replace(".", r"\.")):
+        rig_from_dict(d, "bad_rig.yaml")
+
+
+def test_the_cable_and_inertia_fields_have_defaults_and_round_trip():
+    d = _rig_dict()
+    d["cable"].pop("stiffness_n_per_m")
+    d["cable"].pop("damping_ns_per_m")
+    rig = rig_from_dict(d)
+    assert rig.cable.stiffness_n_per_m > 0.0 and rig.cable.damping_ns_per_m > 0.0
+    np.testing.assert_allclose(rig.object.inertia_kgm2, [0.25 * 10 * 0.15 ** 2 + 10 * 0.3 ** 2 / 12] * 2
+                               + [0.5 * 10 * 0.15 ** 2])  # the solid cylinder of spec §15.2
+    d["object"]["inertia_kgm2"] = [0.2, 0.2, 0.1]
+    rig = rig_from_dict(d)
+    np.testing.assert_allclose(rig.object.inertia_kgm2, [0.2, 0.2, 0.1])
+    assert rig_from_dict(rig_to_dict(rig)) == rig

@@ -11,7 +11,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 
+from mcss_core.config import load_rig, rig_to_dict
 from mcss_core.graph import UdpPorts
 from mcss_drivers import driver_core as dc
 from mcss_drivers.fake import process as frp
@@ -198,6 +200,21 @@ def test_bad_parameters_end_the_executable_with_one_line_and_exit_2(args, words)
     assert p.returncode == 2
     assert err.count("\n") == 1 and err.startswith("fake_rig: ") and words in err, err
     assert "Traceback" not in err and out == ""
+
+
+def test_a_start_outside_the_cables_reach_is_refused_before_anything_binds(udp_base, tmp_path):
+    """Issue 16 point 7: a payload start the rig cannot hold at rest (here cables too short for the
+    scenario's start) ends the fake rig at start-up with one line naming the field; nothing is bound."""
+    d = rig_to_dict(load_rig("paper_sim"))
+    d["cable"]["length_m"] = 0.5
+    rig_file = tmp_path / "short_cables.yaml"
+    rig_file.write_text(yaml.safe_dump(d))
+    p = _run(["--rig", str(rig_file), "--udp-base-port", str(udp_base)])
+    out, err = p.communicate(timeout=60)
+    assert p.returncode == 2 and err.count("\n") == 1 and "Traceback" not in err, err
+    assert "start_m: the payload cannot rest there" in err and out == "", err
+    with UdpEndpoint(("127.0.0.1", UdpPorts(udp_base).sensor_source())):
+        pass  # the port was never taken
 
 
 def test_a_port_in_use_is_reported(udp_base):

@@ -271,3 +271,27 @@ def test_bad_plant_parameters_are_refused_naming_the_field():
         MujocoPlant(rig, q0 + np.array([0.0, 0.0, 10.0]))
     with pytest.raises(ValueError, match="extension_m"):
         MujocoPlant(rig, q0).set_cable_extensions([-0.1, 0.0, 0.0])
+
+
+def test_contacts_name_every_part_inside_an_obstacle_and_only_those():
+    """The plant reports contacts instead of simulating them: an obstacle in the payload's side, one across
+    cable 2 and one around robot end 3 are each named with its depth, a far one is not; the payload is not
+    pushed."""
+    from mcss_core.geometry import ObstacleSet, Sphere
+
+    rig, _, q0 = setup("paper_sim")
+    plant = MujocoPlant(rig, q0)
+    s = hold(plant, q0, 0.1)[-1]
+    centre, att, ends = np.asarray(s.object_m), np.asarray(s.attachment_m), np.asarray(s.ends_m)
+    mid2 = 0.5 * (att + ends[1])
+    shapes = [Sphere(tuple(centre + np.array([0.2, 0.0, 0.0])), 0.1),  # 5 cm into the payload's side
+              Sphere(tuple(mid2), 0.05), Sphere(tuple(ends[2]), 0.02), Sphere((50.0, 50.0, 50.0), 1.0)]
+    found = plant.contacts(ObstacleSet.from_shapes(shapes), ["side", "across", "at_end", "far"])
+    parts = {(c["part"], c["obstacle"]) for c in found}
+    # the sphere at end 3 holds the end and the cable's first centimetres too
+    assert parts == {("payload", "side"), ("cable_2", "across"), ("end_3", "at_end"), ("cable_3", "at_end")}, found
+    depth = {c["part"]: c["depth_m"] for c in found}
+    assert depth["payload"] == pytest.approx(0.05, abs=2e-3)  # cylinder r 0.15: 0.2 - 0.1 leaves 0.05 inside
+    assert depth["cable_2"] == pytest.approx(0.05 + rig.cable.radius_m, abs=1e-3)
+    after = hold(plant, q0, 0.5)[-1]
+    np.testing.assert_allclose(after.object_m, centre, atol=1e-4)  # no contact force moved it
