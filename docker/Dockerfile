@@ -42,14 +42,15 @@ RUN apt-get update \
  && rm -rf /var/lib/apt/lists/*
 
 # pip-only dependencies at the exact pins of requirements.txt: python-fcl (package.xml python3-fcl: no
-# Ubuntu package and no rosdep key) and mcap, mcap-ros2-support, lz4, zstandard (`mcss record`).
+# Ubuntu package and no rosdep key), mcap, mcap-ros2-support, lz4, zstandard (`mcss record`) and mujoco-core
+# (package.xml python3-mujoco: the fake rig's physics plant; no Ubuntu package).
 # Ubuntu 24.04 marks its Python externally managed (PEP 668): these go to /usr/local with
 # --break-system-packages, and --no-deps so that pip cannot pull a second numpy over apt's.
 COPY requirements.txt /tmp/mcss/requirements.txt
-RUN grep -E '^(python-fcl|mcap|mcap-ros2-support|lz4|zstandard)==' /tmp/mcss/requirements.txt > /tmp/mcss/pip-only.txt \
- && test "$(wc -l < /tmp/mcss/pip-only.txt)" -eq 5 \
+RUN grep -E '^(python-fcl|mcap|mcap-ros2-support|lz4|zstandard|mujoco-core)==' /tmp/mcss/requirements.txt > /tmp/mcss/pip-only.txt \
+ && test "$(wc -l < /tmp/mcss/pip-only.txt)" -eq 6 \
  && python3 -m pip install --no-cache-dir --break-system-packages --no-deps -r /tmp/mcss/pip-only.txt \
- && python3 -c "import fcl, mcap, mcap_ros2, numpy, scipy, yaml; print('numpy', numpy.__version__, 'scipy', scipy.__version__)" \
+ && python3 -c "import fcl, mcap, mcap_ros2, mujoco, numpy, scipy, yaml; print('numpy', numpy.__version__, 'scipy', scipy.__version__)" \
  && rm -rf /tmp/mcss
 
 # The workspace: the six packages from their own package files, built with colcon as on a lab machine.

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 from typing import List, Optional
 
+import numpy as np
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.executors import SingleThreadedExecutor
@@ -275,3 +276,21 @@ def stop_and_check_the_emulator(g, client) -> dict:
           f"rejected frames {[c['rejected'] for c in stats['cards']]}")
     assert stats["tension_left_limits"] is False, (stats["tension_min_n"], stats["tension_max_n"])
     return stats
+
+
+def assert_recovered_goal(g, res, goal_m, tolerance_m: float = 0.05) -> None:
+    """The goal after a fault's reset: the recovered graph ran it to the goal. NONE, or on the MuJoCo
+    plant the mission's settle TIMEOUT with the payload (fake rig's truth) within the goal tolerance:
+    the payload still swinging there is the motion's (issue 17; test_system_physics has it as a strict
+    xfail), not the recovery's. Any other outcome fails."""
+    from mcss_core.errors import ErrorCode
+
+    if res.error_code == int(ErrorCode.NONE):
+        return
+    states = [r for r in g.truth_rows() if r.get("kind") == "state"]
+    where = np.array(states[-1]["object_m"]) if states else None
+    swinging = res.error_code == int(ErrorCode.TIMEOUT) and "did not settle" in res.error_msg \
+        and g.truth_rows()[0].get("plant") == "mujoco"
+    assert swinging and where is not None and np.linalg.norm(where - np.asarray(goal_m)) <= tolerance_m + 0.01, \
+        f"{ErrorCode(res.error_code).name}: {res.error_msg}; payload at {where}"
+    print(f"\nrecovered goal reached but the payload did not settle (issue 17): {res.error_msg}")

@@ -42,9 +42,9 @@ PARAMS_FILE = REPO / "mcss_control" / "config" / "mcss.yaml"
 
 #: import name -> package.xml key, where they differ (the rest: the import name is the ROS package name)
 PY_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml", "fcl": "python3-fcl",
-           "pytest": "python3-pytest", "hypothesis": "python3-hypothesis"}
+           "pytest": "python3-pytest", "hypothesis": "python3-hypothesis", "mujoco": "python3-mujoco"}
 #: package.xml keys with no Ubuntu/ROS apt package: installed by pip in the image (pip name)
-PIP_ONLY_KEYS = {"python3-fcl": "python-fcl"}
+PIP_ONLY_KEYS = {"python3-fcl": "python-fcl", "python3-mujoco": "mujoco-core"}
 #: undeclared imports that are allowed because they are optional tools, imported only inside the
 #: function that needs them (never at module level), so every node and the graph run without them
 OPTIONAL_IMPORTS = {

@@ -115,7 +115,13 @@ def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_
                   + ", ".join(f"{k.split('/', 1)[1]} {v}" for k, v in gaps.items() if k.startswith("max_gap_s/")))
             if stuck or motion_s < MIN_MOTION_S or _reset(client):
                 continue  # (a graph stuck after the last goal: the injection on a fresh one)
-            # a silent tension sensor under the same load, at rest: named within the fault tests' bound
+            # a silent tension sensor under the same load, at rest: named within the fault tests' bound.
+            # A fresh graph (the motion already done on an earlier one) is first let out of STARTING: the
+            # supervisor reports no fault during its start-up grace (a CI run injected there and waited).
+            armed = time.monotonic() + 60.0
+            while (client.status is None or client.status.state_name == "STARTING") and time.monotonic() < armed:
+                time.sleep(0.2)
+            assert client.status is not None and client.status.state_name != "STARTING", client.status_log[-3:]
             n_log = len(client.status_log)
             assert g.set_faults(tension_silent=True, robots=[1])["ok"]
             t_inject = time.monotonic()

@@ -13,9 +13,12 @@ Checks and fault names (``active_faults`` of mcss_msgs/SystemStatus):
 * ``tension_stuck:robot_k`` — the same value, to the last bit, for ``stuck_window`` fresh readings
   (default 50, 1 s of the aggregate at 50 Hz; a live sensor's noise never repeats that long).
 * ``tension_noisy:robot_k`` — the spread of successive changes over the last ``noise_window`` readings
-  (default 25), as 1.4826 × their median absolute deviation (robust: a physical transient moves a few
-  readings, noise moves all of them), above ``noise_limit_n`` (default 2 N; the fake rig's sensor
-  noise of 0.2 N gives about 0.3 N). Judged at rest only: no motion commanded, and every measured
+  (default 25) above ``noise_limit_n`` (default 2 N; the fake rig's sensor noise of 0.2 N gives about
+  0.3 N). The spread is estimated from the second differences of the readings, 1.4826 × their median
+  absolute deviation / √3, which equals the first differences' spread for white noise (robust: a
+  physical transient moves a few readings, noise moves all of them) but does not see a smooth
+  oscillation: on the MuJoCo plant a payload swinging at rest (1-2 Hz) moved the first differences by
+  over 2 N and latched this fault after a stop, with the sensors' noise at 0.2 N (CI, 2026-12-22). Judged at rest only: no motion commanded, and every measured
   joint still (its range over the window's time span below ``rest_joint_tolerance_rad``, default
   2 mrad). During a motion the emulated tensions carry ripple of several N from the servos, and both a
   plain standard deviation and this spread tripped on it; the "no motion commanded" flag alone was not
@@ -428,8 +431,8 @@ class Supervisor:
                 if len(hist) >= p.noise_window and not self.motion_active \
                         and still_since(self._tension_times[k][-p.noise_window]):  # at rest only
                     d = np.diff(np.asarray(hist[-p.noise_window:]))
-                    d = d[d != 0.0]  # the aggregate can repeat a reading: not a change
-                    spread = 1.4826 * _median(np.abs(d - _median(d))) if d.size >= 3 else 0.0
+                    d = np.diff(d[d != 0.0])  # the aggregate can repeat a reading: not a change
+                    spread = 1.4826 * _median(np.abs(d - _median(d))) / math.sqrt(3.0) if d.size >= 3 else 0.0
                     if spread > p.noise_limit_n:
                         faults[f"tension_noisy:{name}"] = f"reading-to-reading spread {spread:.2f} N"
                         bad = True

@@ -1,6 +1,8 @@
 """Supervisor core (mcss_control.supervision): checks, latched faults, stop and reset."""
 import dataclasses
 
+import math
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -178,6 +180,24 @@ def test_stuck_and_noisy_sensors():
         fed(sup, t, tensions=37.0 + 0.2 * rng.standard_normal(3))
         sup.evaluate(t)
     assert sup.reset(t)[0]
+
+
+def test_a_smooth_physical_oscillation_at_rest_is_not_a_noisy_sensor():
+    """A payload swinging at rest (the MuJoCo plant after a stop) moves the tensions by several N at
+    1-2 Hz: smooth, not noise. White noise of the same size is."""
+    rng = np.random.default_rng(2)
+    sup = Supervisor(RIG, STATIC, SupervisorParams(noise_window=25, noise_limit_n=2.0), start_s=ARMED)
+    t = 1.0
+    for i in range(60):  # 10 N at 2 Hz on cable 1 (first differences up to 2.5 N), sensor noise 0.2 N
+        t += 0.02
+        fed(sup, t, tensions=37.0 + np.array([10.0 * math.sin(2 * math.pi * 2.0 * t), 0.0, 0.0])
+            + 0.2 * rng.standard_normal(3))
+        assert "tension_noisy:robot_1" not in sup.evaluate(t).active_faults
+    for i in range(30):
+        t += 0.02
+        fed(sup, t, tensions=37.0 + np.array([3.0 * rng.standard_normal(), 0.0, 0.0]) + 0.2 * rng.standard_normal(3))
+        a = sup.evaluate(t)
+    assert "tension_noisy:robot_1" in a.active_faults
 
 
 def test_setpoints_stopping_mid_motion_is_a_fault_and_the_hold_ends_the_motion():

@@ -267,6 +267,10 @@ def test_bad_plant_parameters_are_refused_naming_the_field():
         model_xml(rig, natural_frequency_radps=4.0, damping_ratio=1.0, max_accel_radps2=1.0, timestep_s=2e-3)
     with pytest.raises(ValueError, match="cable_stiffness_n_per_m"):
         MujocoPlant(rig, q0, cable_stiffness_n_per_m=0.0)
+    with pytest.raises(ValueError, match="cable.stiffness_n_per_m: .* too fast"):
+        MujocoPlant(rig, q0, cable_stiffness_n_per_m=1e6)
+    with pytest.raises(ValueError, match="cable.damping_ns_per_m: .* too much damping"):
+        MujocoPlant(rig, q0, cable_damping_ns_per_m=1500.0)  # diverged on the lab rig (measured)
     with pytest.raises(ValueError, match="initial_joints_rad"):
         MujocoPlant(rig, q0 + np.array([0.0, 0.0, 10.0]))
     with pytest.raises(ValueError, match="extension_m"):

@@ -72,6 +72,7 @@ LOAD_ERROR_RAD = 1e-5  # rad; joint deflection under T_max (a2 + a3) against the
 SETTLE_S = 3.0  # s; simulated at start (the arms take the load: their servo settles in ~2 s), then every velocity zeroed
 SOLVER_TOLERANCE = 1e-12  # Newton: the default 1e-8 is relative to a cost dominated by the arms' armature and
 #                           stopped early enough to pump energy into the swing (+30 % in 20 s, measured)
+MAX_CABLE_DAMPING_PER_STEP = 1.0  # (C / m_c) dt at most: more damping is refused (see model_xml)
 MAX_CABLE_MODE_RAD_PER_STEP = 0.3  # sqrt(K / m_c) dt at most: a stiffer cable is refused (see model_xml)
 LINK_MASS_KG = 1e-3  # the arm links' own mass (gravity-compensated; the armature carries the inertia)
 
@@ -144,6 +145,10 @@ def model_xml(rig: RigConfig, *, natural_frequency_radps: float, damping_ratio: 
         raise ValueError(f"cable.stiffness_n_per_m: {K!r} N/m makes the cable's axial mode too fast for a "
                          f"{dt * 1e3:g} ms physics step; at most {k_max:.4g} N/m for this payload "
                          f"(omega dt <= {MAX_CABLE_MODE_RAD_PER_STEP})")
+    c_max = MAX_CABLE_DAMPING_PER_STEP * m_c / dt  # the damping term is explicit too (lab, 1500 N s/m: diverged)
+    if C > c_max:
+        raise ValueError(f"cable.damping_ns_per_m: {C!r} N s/m is too much damping for a {dt * 1e3:g} ms physics "
+                         f"step; at most {c_max:.4g} N s/m for this payload")
     solref = f"{_f(-SOLIMP_D * K / m_c)} {_f(-C / m_c)}"
     solimp = f"{_f(SOLIMP_D)} {_f(SOLIMP_D)} 0.001 0.5 2"
     tmax = rig.tension_limits_n[1]
