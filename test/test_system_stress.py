@@ -92,7 +92,9 @@ def test_under_load_the_graph_never_faults_from_its_own_lateness(busy, rig, tmp_
             stuck, failed_in_a_row = "", 0
             while not stuck and motion_s + _motion_s(client.status_log) < MIN_MOTION_S:
                 assert time.monotonic() < deadline, f"only {motion_s + _motion_s(client.status_log):.0f} s of motion"
-                res, _ = client.move_object(targets[n_goals % 2], timeout_s=240)
+                # the mission's own time limit scales with the path's duration: a path the coordination
+                # preview slows (CI: an 8.87 m path at s = 0.115, ~260 s) must be waited for, not cut off
+                res, _ = client.move_object(targets[n_goals % 2], timeout_s=600)
                 n_goals += 1
                 own = _own_load_faults(client.status_log)
                 assert not own, f"goal {n_goals}: the graph faulted from its own load: {own}; {res.error_msg}"
