@@ -487,39 +487,69 @@ def build_shipped_scenarios(out_dir: Union[str, os.PathLike], *, verbose: bool =
         layouts[key] = (lay, time.perf_counter() - t0)
     written: Dict[str, Path] = {}
     for name, key, count, desc in _SHIPPED:
-        seed, n, (qs, qe), ws, rig_name, scale = _GROUPS[key]
         lay, seconds = layouts[key]
-        rig = load_rig(rig_name)
-        obstacles = lay.obstacles[:count]
-        dc = lay.parameters["object_clearance_m"]
-        astar = voxel_astar(obstacles, qs, qe, ws, dc, lay.parameters["voxel_m"])
-        if not astar.found:  # impossible for a prefix of a valid layout; guard anyway
-            raise GenerationError(f"{name}: A* found no path for the nested set")
-        dynamic = _lab_dynamic() if key == "LAB" else _paper_dynamic()
-        dyn_txt = ", ".join(d.id for d in dynamic)
-        description = (f"{desc}. Workspace {_fmt_vec(ws.min_m)}..{_fmt_vec(ws.max_m)} m, start {_fmt_vec(qs)}, "
-                       f"goal {_fmt_vec(qe)}, rig {rig_name}, dynamic obstacles {dyn_txt} (spec §3.4/§1.3). "
-                       f"Static obstacles: mcss_core.generator (spec §10.7), seed {seed}, first {count} of "
-                       f"{n} generated.")
-        generator = {
-            "algorithm": "mcss_core.generator.generate_layout (spec §10.7)",
-            "seed": seed,
-            "count_generated": n,
-            "count_used": count,
-            **{k: v for k, v in lay.parameters.items() if k != "n"},
-            "attempts": lay.attempts,
-            "blocking_first6": lay.n_blocking_first6,
-            "astar_path_length_m": round(astar.length_m, 4),
-            "straight_line_m": round(float(np.linalg.norm(np.subtract(qe, qs))), 4),
-        }
-        scen = Scenario(name, rig, rig_name, ws, qs, qe, obstacles, dynamic, seed, description, generator)
+        scen = _scenario_from_layout(name, key, count, desc, lay)
         path = out / f"{name}.json"
         path.write_text(dump_scenario_text(scen, "json"), encoding="utf-8")
         written[name] = path
         if verbose:
-            print(f"{name}: {count} obstacles, attempts {lay.attempts}, A* {astar.length_m:.4f} m "
-                  f"(straight {generator['straight_line_m']} m), generator {seconds:.2f} s")
+            print(f"{name}: {count} obstacles, attempts {lay.attempts}, A* "
+                  f"{scen.generator['astar_path_length_m']:.4f} m (straight {scen.generator['straight_line_m']} m), "
+                  f"generator {seconds:.2f} s")
     return written
+
+
+def generated_scenario(group: str, seed: int, count: Optional[int] = None, name: Optional[str] = None,
+                       max_tries: int = 10000) -> Scenario:
+    """A scenario of a shipped group's settings (spec §10.7: 'A' = start/end A of scenarios 1, 3, 5 on
+    paper_sim, 'B', 'E8', 'E10', 'LAB' = the lab scaling of §10.9 on lab_rig) with another generator
+    ``seed``: its first ``count`` obstacles (default: all the group generates), the group's moving
+    obstacles. For figures on scenarios no planner was tuned on (``mcss bench motion``). ``max_tries``
+    is higher than the shipped set's 1000: the lab settings need 1063 attempts with seed 7."""
+    if group not in _GROUPS:
+        raise ValueError(f"group: expected one of {', '.join(_GROUPS)}, got {group!r}")
+    seed = validation.integer(seed, "seed", ge=0)
+    _, n, (qs, qe), ws, rig_name, scale = _GROUPS[group]
+    count = n if count is None else validation.integer(count, "count", ge=1)
+    if count > n:
+        raise ValueError(f"count: group {group} generates {n} obstacles, got {count}")
+    rig = load_rig(rig_name)
+    lay = generate_layout(seed, n, qs, qe, ws, rig.object_clearance_m, gap_m=0.55 * scale, min_block=3,
+                          voxel_m=0.1 * scale, max_tries=max_tries, length_scale=scale, rig=rig)
+    name = name or f"gen_{group.lower()}_seed{seed}"
+    return _scenario_from_layout(name, group, count, f"Generated: group {group}'s settings with seed {seed}", lay,
+                                 seed=seed)
+
+
+def _scenario_from_layout(name: str, key: str, count: int, desc: str, lay: GeneratedLayout,
+                          seed: Optional[int] = None) -> Scenario:
+    """The Scenario of a group's layout: its first ``count`` obstacles, the group's moving obstacles."""
+    group_seed, n, (qs, qe), ws, rig_name, scale = _GROUPS[key]
+    seed = group_seed if seed is None else seed
+    rig = load_rig(rig_name)
+    obstacles = lay.obstacles[:count]
+    dc = lay.parameters["object_clearance_m"]
+    astar = voxel_astar(obstacles, qs, qe, ws, dc, lay.parameters["voxel_m"])
+    if not astar.found:  # impossible for a prefix of a valid layout; guard anyway
+        raise GenerationError(f"{name}: A* found no path for the nested set")
+    dynamic = _lab_dynamic() if key == "LAB" else _paper_dynamic()
+    dyn_txt = ", ".join(d.id for d in dynamic)
+    description = (f"{desc}. Workspace {_fmt_vec(ws.min_m)}..{_fmt_vec(ws.max_m)} m, start {_fmt_vec(qs)}, "
+                   f"goal {_fmt_vec(qe)}, rig {rig_name}, dynamic obstacles {dyn_txt} (spec §3.4/§1.3). "
+                   f"Static obstacles: mcss_core.generator (spec §10.7), seed {seed}, first {count} of "
+                   f"{n} generated.")
+    generator = {
+        "algorithm": "mcss_core.generator.generate_layout (spec §10.7)",
+        "seed": seed,
+        "count_generated": n,
+        "count_used": count,
+        **{k: v for k, v in lay.parameters.items() if k != "n"},
+        "attempts": lay.attempts,
+        "blocking_first6": lay.n_blocking_first6,
+        "astar_path_length_m": round(astar.length_m, 4),
+        "straight_line_m": round(float(np.linalg.norm(np.subtract(qe, qs))), 4),
+    }
+    return Scenario(name, rig, rig_name, ws, qs, qe, obstacles, dynamic, seed, description, generator)
 
 
 # ---------------------------------------------------------------------------------------------------------

@@ -572,3 +572,24 @@ def test_the_cable_and_inertia_fields_have_defaults_and_round_trip():
     rig = rig_from_dict(d)
     np.testing.assert_allclose(rig.object.inertia_kgm2, [0.2, 0.2, 0.1])
     assert rig_from_dict(rig_to_dict(rig)) == rig
+
+
+def test_the_servo_block():
+    """The rig file's servo (issue 17): the model the command feed-forward compensates; defaults, round
+    trip, bad values named by field."""
+    from mcss_core.config import load_rig, rig_from_dict, rig_to_dict
+
+    rig = load_rig("lab_rig")
+    assert (rig.servo_natural_frequency_radps, rig.servo_damping_ratio, rig.servo_max_accel_radps2) == (4.0, 1.0, 1.0)
+    raw = rig_to_dict(rig)
+    assert rig_from_dict(raw) == rig
+    del raw["servo"]
+    assert rig_from_dict(raw).servo_natural_frequency_radps == 4.0
+    bad = copy.deepcopy(rig_to_dict(rig))
+    bad["servo"]["natural_frequency_radps"] = 0
+    with pytest.raises(ValueError, match=r"servo\.natural_frequency_radps"):
+        rig_from_dict(bad, "lab.yaml")
+    bad = copy.deepcopy(rig_to_dict(rig))
+    bad["servo"]["omega"] = 4
+    with pytest.raises(ValueError, match=r"servo\.omega.*unknown key"):
+        rig_from_dict(bad, "lab.yaml")

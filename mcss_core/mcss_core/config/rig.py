@@ -31,6 +31,10 @@ Rig file keys (all required unless marked optional)::
                                          # m g / (n cos 30°), cables 30° from vertical
     tension_band_margin: 0 <= x < 0.5    # optional, default 0.1: the motion band keeps this fraction of
                                          # T_max - T_min clear of each limit
+    servo:                               # optional: the motion cards' joint servo as the controller models
+      natural_frequency_radps: > 0       # it, q̈ = ω_n²(q* − q) − 2ζω_n q̇ (default 4, the fake rig's)
+      damping_ratio: > 0                 # ζ (default 1: critically damped)
+      max_accel_radps2: > 0              # the cards' joint acceleration limit (default 1, the fake rig's)
 """
 from __future__ import annotations
 
@@ -239,6 +243,11 @@ class ObjectConfig:
 #: (T = m g / (n cos θ); 37.8 N on paper_sim, 7.55 N on the lab rig) [DESIGN CHOICE]
 DEFAULT_TARGET_CABLE_ANGLE_RAD = math.radians(30.0)
 DEFAULT_TENSION_BAND_MARGIN = 0.1
+#: the motion cards' servo when a rig file gives none: the fake rig's emulated card (mcss.yaml fake_rig
+#: servo_natural_frequency_radps, critically damped) [DESIGN CHOICE]
+DEFAULT_SERVO_NATURAL_FREQUENCY_RADPS = 4.0
+DEFAULT_SERVO_DAMPING_RATIO = 1.0
+DEFAULT_SERVO_MAX_ACCEL_RADPS2 = 1.0
 
 
 def tension_band(tension_limits_n, margin: float) -> Tuple[float, float]:
@@ -250,8 +259,17 @@ def tension_band(tension_limits_n, margin: float) -> Tuple[float, float]:
 
 def _norm_rig(name, gravity_mps2, robots, cable, obj, tension_limits_n, robot_end_radius_m, safety_margin_m,
               min_robot_separation_m, src: str, path: str, tension_target_n=None,
-              tension_band_margin=DEFAULT_TENSION_BAND_MARGIN) -> Dict[str, Any]:
+              tension_band_margin=DEFAULT_TENSION_BAND_MARGIN,
+              servo_natural_frequency_radps=DEFAULT_SERVO_NATURAL_FREQUENCY_RADPS,
+              servo_damping_ratio=DEFAULT_SERVO_DAMPING_RATIO,
+              servo_max_accel_radps2=DEFAULT_SERVO_MAX_ACCEL_RADPS2) -> Dict[str, Any]:
     out: Dict[str, Any] = {}
+    sp = field_key(path, "servo")
+    out["servo_natural_frequency_radps"] = check_number(servo_natural_frequency_radps, src,
+                                                        field_key(sp, "natural_frequency_radps"), gt=0)
+    out["servo_damping_ratio"] = check_number(servo_damping_ratio, src, field_key(sp, "damping_ratio"), gt=0)
+    out["servo_max_accel_radps2"] = check_number(servo_max_accel_radps2, src, field_key(sp, "max_accel_radps2"),
+                                                 gt=0)
     out["name"] = check_string(name, src, field_key(path, "name"))
     out["gravity_mps2"] = check_number(gravity_mps2, src, field_key(path, "gravity_mps2"), gt=0)
     rp = field_key(path, "robots")
@@ -326,12 +344,16 @@ class RigConfig:
     min_robot_separation_m: float
     tension_target_n: Optional[float] = None
     tension_band_margin: float = DEFAULT_TENSION_BAND_MARGIN
+    servo_natural_frequency_radps: float = DEFAULT_SERVO_NATURAL_FREQUENCY_RADPS
+    servo_damping_ratio: float = DEFAULT_SERVO_DAMPING_RATIO
+    servo_max_accel_radps2: float = DEFAULT_SERVO_MAX_ACCEL_RADPS2
 
     def __post_init__(self) -> None:
         norm = _norm_rig(self.name, self.gravity_mps2, self.robots, self.cable, self.object,
                          self.tension_limits_n, self.robot_end_radius_m, self.safety_margin_m,
                          self.min_robot_separation_m, type(self).__name__, "", self.tension_target_n,
-                         self.tension_band_margin)
+                         self.tension_band_margin, self.servo_natural_frequency_radps, self.servo_damping_ratio,
+                         self.servo_max_accel_radps2)
         for k, v in norm.items():
             object.__setattr__(self, k, v)
 
@@ -420,7 +442,8 @@ class RigConfig:
         return RigConfig(f"{self.name}_n{n}", self.gravity_mps2, robots, self.cable, self.object,
                          self.tension_limits_n, self.robot_end_radius_m, self.safety_margin_m,
                          self.min_robot_separation_m, self.tension_target_n * self.n_robots / n,
-                         self.tension_band_margin)
+                         self.tension_band_margin, self.servo_natural_frequency_radps, self.servo_damping_ratio,
+                         self.servo_max_accel_radps2)
 
 
 _RIG_KEYS = ("name", "gravity_mps2", "robots", "cable", "object", "tension_limits_n", "robot_end_radius_m",
@@ -430,7 +453,9 @@ _RIG_KEYS = ("name", "gravity_mps2", "robots", "cable", "object", "tension_limit
 def rig_from_dict(raw: Any, source: str = "<dict>") -> RigConfig:
     """Build a :class:`RigConfig` from the rig-file mapping; ``source`` names the file in errors."""
     src = source
-    check_mapping(raw, src, "", _RIG_KEYS, ("tension_target_n", "tension_band_margin"))
+    check_mapping(raw, src, "", _RIG_KEYS, ("tension_target_n", "tension_band_margin", "servo"))
+    servo = check_mapping(raw.get("servo", {}), src, "servo", (),
+                          ("natural_frequency_radps", "damping_ratio", "max_accel_radps2"))
     robots_raw = check_sequence(raw["robots"], src, "robots")
     if not 2 <= len(robots_raw) <= 5:
         raise fail(src, "robots", f"expected 2 to 5 robots, got {len(robots_raw)}")
@@ -449,7 +474,10 @@ def rig_from_dict(raw: Any, source: str = "<dict>") -> RigConfig:
                                       o.get("attachment", "lumped"), src, "object", o.get("inertia_kgm2")))
     norm = _norm_rig(raw["name"], raw["gravity_mps2"], robots, cable, obj, raw["tension_limits_n"],
                      raw["robot_end_radius_m"], raw["safety_margin_m"], raw["min_robot_separation_m"], src, "",
-                     raw.get("tension_target_n"), raw.get("tension_band_margin", DEFAULT_TENSION_BAND_MARGIN))
+                     raw.get("tension_target_n"), raw.get("tension_band_margin", DEFAULT_TENSION_BAND_MARGIN),
+                     servo.get("natural_frequency_radps", DEFAULT_SERVO_NATURAL_FREQUENCY_RADPS),
+                     servo.get("damping_ratio", DEFAULT_SERVO_DAMPING_RATIO),
+                     servo.get("max_accel_radps2", DEFAULT_SERVO_MAX_ACCEL_RADPS2))
     return RigConfig(**norm)
 
 
@@ -476,6 +504,8 @@ def rig_to_dict(rig: RigConfig) -> Dict[str, Any]:
         "min_robot_separation_m": rig.min_robot_separation_m,
         "tension_target_n": rig.tension_target_n,
         "tension_band_margin": rig.tension_band_margin,
+        "servo": {"natural_frequency_radps": rig.servo_natural_frequency_radps,
+                  "damping_ratio": rig.servo_damping_ratio, "max_accel_radps2": rig.servo_max_accel_radps2},
     }
 
 

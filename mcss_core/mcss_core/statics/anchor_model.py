@@ -79,10 +79,16 @@ def x_from_ends(prob: AnchorProblem, P, A):
     return np.concatenate([psi, beta], axis=1)
 
 
-def _reach_constraints(prob: AnchorProblem, P, branch):
+def _reach_constraints(prob: AnchorProblem, P, branch, ref1=None):
     """Smooth reach / IK constraints (metres, ≥ 0 feasible) of ends P (M,n,3) on IK branch (M,n):
     ρ − ρ_lo, ρ_hi − ρ (shell with margin m_r and φ3 limits) and, when joint limits are enforced, the φ2
-    margins and a limited φ1's margins as arc lengths. Returns (M, n, k), k = 2, 4 or 6."""
+    margins and a limited φ1's margins as arc lengths. Returns (M, n, k), k = 2, 4 or 6.
+
+    ``ref1`` (M,n): the base joint's angle at the previous solution (continuity on). φ1 is then taken
+    continuously from it (ref + its turn within ±π) rather than modulo 2π: modulo 2π a stop at ±π is a
+    barrier only the margin deep (past it φ1 is inside the range again, on the other side), which the
+    solver stepped across (seen: a formation carried a base joint through ±π, a 6.3 rad step); taken
+    from the previous angle, a crossing violates the limit by its full depth."""
     rlo_all, rhi_all, _ = prob.branch_table
     rows = prob.robot_rows
     rlo, rhi = rlo_all[rows, branch], rhi_all[rows, branch]
@@ -111,10 +117,26 @@ def _reach_constraints(prob: AnchorProblem, P, branch):
         full1 = (lim[:, 0, 1] - lim[:, 0, 0]) >= kin.TWO_PI - 1e-9
         f1 = np.arctan2(ry, rx) + np.where(front, 0.0, np.pi)
         c1, hw1 = 0.5 * (lim[:, 0, 0] + lim[:, 0, 1]), 0.5 * (lim[:, 0, 1] - lim[:, 0, 0])
-        d1 = (f1 - c1 + np.pi) % kin.TWO_PI - np.pi
+        if ref1 is None:
+            d1 = (f1 - c1 + np.pi) % kin.TWO_PI - np.pi
+        else:
+            d1 = ref1 + (f1 - ref1 + np.pi) % kin.TWO_PI - np.pi - c1
         out[..., 4] = np.where(full1, 1.0, (hw1 + d1) * r)
         out[..., 5] = np.where(full1, 1.0, (hw1 - d1) * r)
     return out
+
+
+def base_reference(prob: AnchorProblem, prev, branch):
+    """φ1 of the previous ends ``prev`` (M,n,3) on ``branch`` (M,n), within the limits' centre ± π (the
+    reference of :func:`_reach_constraints`); None without previous ends or a base joint that is not
+    limited (a full turn)."""
+    if prev is None or prob.reach_rows != 6:
+        return None
+    rel = prev - prob.shoulders_m
+    f1 = np.arctan2(rel[..., 1], rel[..., 0]) + np.where(branch < 2, 0.0, np.pi)
+    lim = prob.joint_limits_rad
+    c1 = 0.5 * (lim[:, 0, 0] + lim[:, 0, 1])
+    return c1 + (f1 - c1 + np.pi) % kin.TWO_PI - np.pi
 
 
 def best_branch(prob: AnchorProblem, P):
@@ -245,7 +267,8 @@ def evaluate(prob: AnchorProblem, x, ctx: SampleContext, w_c: float, jac: bool =
         r.append(sw_t * (Tbar - prob.tension_target_n))
     span = tmax - tmin
     scale_len = prob.scale_len_m
-    reach = _reach_constraints(prob, P, ctx.branch)  # (M,n,k)
+    ref1 = base_reference(prob, ctx.prev, ctx.branch)
+    reach = _reach_constraints(prob, P, ctx.branch, ref1)  # (M,n,k)
     kr = reach.shape[-1]
     g = [(T - tmin) / span, (tmax - T) / span, beta - prob.beta_min_rad, np.pi / 2 - beta,
          reach.reshape(M, -1) / scale_len]
@@ -299,7 +322,8 @@ def evaluate(prob: AnchorProblem, x, ctx: SampleContext, w_c: float, jac: bool =
     cbp = np.cos(betap)
     Pp = np.concatenate([ctx.A, ctx.A])[:, None, :] + L * np.stack(
         [cbp * np.cos(psip), cbp * np.sin(psip), np.sin(betap)], axis=-1)
-    dreach = (_reach_constraints(prob, Pp, np.concatenate([ctx.branch, ctx.branch])) -
+    ref1p = None if ref1 is None else np.concatenate([ref1, ref1])
+    dreach = (_reach_constraints(prob, Pp, np.concatenate([ctx.branch, ctx.branch]), ref1p) -
               np.concatenate([reach, reach])) / (_FD_STEP * scale_len)
     rows = 4 * n + (k[:, None] * kr + np.arange(kr)[None, :])  # (n,kr)
     Jg[:, rows, cpsi[:, None]] = dreach[:M]

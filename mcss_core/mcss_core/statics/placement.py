@@ -36,7 +36,7 @@ def _placement(out, A, batch, n) -> AnchorPlacement:
 
 def place_anchors_problem(prob: AnchorProblem, position_m, accel_mps2=None, continuity_weight: float = 0.0,
                           previous_ends_m=None, initial_ends_m=None, multistart: bool = True,
-                          start_weight: float = DEFAULT_START_WEIGHT) -> AnchorPlacement:
+                          start_weight: float = DEFAULT_START_WEIGHT, attachments_m=None) -> AnchorPlacement:
     """§2.5 anchor placement for payload positions (…, 3), vectorised over the batch.
 
     min Var(T)/T̄² + w_c Σ‖P_k − P_k^prev‖²/L² over ends on the cable spheres
@@ -53,6 +53,7 @@ def place_anchors_problem(prob: AnchorProblem, position_m, accel_mps2=None, cont
     from `kinematics`). Failed or unequal-tension samples are retried from further starts (multi-start,
     `anchor_solver._STARTS`). The minimum set of Var/T̄² is flat (every equal-tension configuration), so a
     small pull `start_weight`·‖x − x_start‖² [DESIGN CHOICE, default 1e-6] picks the optimum near the start.
+    ``attachments_m`` (…, 3): the attachment points where they are not H + B' (a tilted payload).
     Infeasible samples carry NaN-free diagnostics where available and a reason (ANCHOR_REASONS):
     'unreachable' (no end position on the cable sphere within some robot's reach, geometric pre-check),
     'reach', 'joint_limits', 'separation', 'singular', 'out_of_plane', 'negative', 'slack', 'over_limit',
@@ -61,7 +62,13 @@ def place_anchors_problem(prob: AnchorProblem, position_m, accel_mps2=None, cont
     H = as_points(position_m)
     batch = H.shape[:-1]
     Hf = H.reshape(-1, 3)
-    A = Hf + prob.attachment_offset_m
+    if attachments_m is None:
+        A = Hf + prob.attachment_offset_m
+    else:  # the payload tilted ahead of its centre (mcss_core.motion_law)
+        A = as_points(attachments_m, "attachments_m")
+        if A.shape != H.shape:
+            raise ValueError(f"attachments_m: expected {H.shape} like position_m, got {A.shape}")
+        A = A.reshape(-1, 3)
     acc = None if accel_mps2 is None else np.broadcast_to(as_points(accel_mps2, "accel_mps2"), H.shape).reshape(-1, 3)
     f = np.ascontiguousarray(load_vector(prob.mass_kg, acc, prob.gravity_mps2, (len(Hf),)))
     w_c = validation.non_negative(continuity_weight, "continuity_weight")
@@ -89,10 +96,13 @@ def place_anchors(position_m, bases_m, links_m, joint_limits_rad, cable_length_m
 
 
 def place_anchors_along_problem(prob: AnchorProblem, positions_m, accelerations_m=None,
-                                continuity_weight: float = 0.1, initial_ends_m=None) -> AnchorPlacement:
+                                continuity_weight: float = 0.1, initial_ends_m=None,
+                                attachments_m=None) -> AnchorPlacement:
     """Nominal robot-end trajectory (spec §8.3): §2.5 per sample with w_c = 0.1, warm-started from the
     previous sample, continuity measured to the last feasible sample's ends; multi-start on failure.
-    Samples are sequential by nature (each depends on the previous one)."""
+    Samples are sequential by nature (each depends on the previous one). ``attachments_m`` (N, 3): the
+    attachment point per sample where it is not H + B' (the payload tilted ahead of its centre,
+    :mod:`mcss_core.motion_law`); default H + B'."""
     H = as_points(positions_m, "positions_m")
     if H.ndim != 2:
         raise ValueError(f"positions_m: expected (N, 3), got {H.shape}")
@@ -101,7 +111,12 @@ def place_anchors_along_problem(prob: AnchorProblem, positions_m, accelerations_
     if accelerations_m is not None:
         acc = np.broadcast_to(as_points(accelerations_m, "accelerations_m"), H.shape)
     w_c = validation.non_negative(continuity_weight, "continuity_weight")
-    A = H + prob.attachment_offset_m
+    if attachments_m is None:
+        A = H + prob.attachment_offset_m
+    else:
+        A = as_points(attachments_m, "attachments_m")
+        if A.shape != H.shape:
+            raise ValueError(f"attachments_m: expected {H.shape} like positions_m, got {A.shape}")
     f = np.ascontiguousarray(load_vector(prob.mass_kg, acc, prob.gravity_mps2, (N,)))
     keys = ("P", "T", "code", "obj", "res", "psi", "beta")
     rows = {k: [] for k in keys}

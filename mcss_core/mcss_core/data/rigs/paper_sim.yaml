@@ -36,3 +36,7 @@ safety_margin_m: 0.05               # m; s_th, added to every size (DESIGN CHOIC
 min_robot_separation_m: 1.0         # m; d_safe between robot ends (DESIGN CHOICE)
 tension_target_n: 40.0              # N; level at rest, cables 35° from vertical (DESIGN CHOICE, spec §15.1)
 tension_band_margin: 0.1            # motion band: 10 % of T_max - T_min clear of each limit (DESIGN CHOICE, issue 17)
+servo:                              # the motion cards' joint servo as the controller models it (issue 17)
+  natural_frequency_radps: 4.0      # rad/s; ω_n of q̈ = ω_n²(q* − q) − 2ζω_n q̇, as the fake rig emulates (mcss.yaml)
+  damping_ratio: 1.0                # ζ, critically damped (DESIGN CHOICE)
+  max_accel_radps2: 1.0             # rad/s²; the cards' joint acceleration limit, as the fake rig emulates
