@@ -11,7 +11,7 @@ feedback: nothing measured changes a command. Pure: no ROS import.
 
 Modes
 -----
-* ``servo`` (default): the arms get the commands the graph would send and the plant's servos follow them
+* ``servo`` (default): the arms get the commands of the graph's command path and the plant's servos follow them
   at the device tick (``advance_servos`` every :attr:`CommandPath.device_tick_s`, the fake rig's
   ``physics_rate_hz``), so the servo lag counts. The command path, with the graph's own pieces:
 
@@ -19,11 +19,23 @@ Modes
      from the first sample, linear between samples and the last held
      (:func:`mcss_control.coordination.preview.resample_at_period`, as the mission's preview sees a path);
      setpoint k reaches the coordinator at t_k of plan time.
-  2. The coordinator (:mod:`mcss_control.nodes.coordinator`): at setpoint k the joint targets run on the
-     straight line from the previous setpoint's joints to this one's over Δt
-     (:class:`~mcss_control.coordination.interpolation.CommandInterpolator`), sent at once and then at
-     ``command_rate_hz`` (50 Hz) until the segment's end, so the commanded target trails the plan by one
-     setpoint period. The max joint speeds sent with every command of the segment are
+  2. The command law between setpoints (``CommandPath.command_law``):
+
+     * ``spline`` (default; issue 17, points 3 and 4):
+       :class:`~mcss_control.coordination.interpolation.SplineCommandLaw`, a C² spline through the
+       time-stamped setpoints (which reach it at least ``SPLINE_LOOKAHEAD`` = 3 periods ahead of their
+       time), commanded at ``command_rate_hz`` (50 Hz) as the servo's feed-forward
+       q + (2ζ/ω_n) q̇ + q̈/ω_n² of the rig file's servo (``servo:``; ``CommandPath.servo_model`` or
+       ``--plant-servo-scale`` set the plant's servo apart from that model), evaluated half a command
+       period ahead (the card holds each command until the next) and clipped to the joint limits.
+       The graph's coordinator node does not run this law yet (issue 17 is open): it still sends
+     * ``linear``: at setpoint k the joint targets run on the straight line from the previous
+       setpoint's joints to this one's over Δt
+       (:class:`~mcss_control.coordination.interpolation.CommandInterpolator`), sent at once and then at
+       ``command_rate_hz`` until the segment's end, so the commanded target trails the plan by one
+       setpoint period, and the servo trails that by 2ζ/ω_n × the speed.
+
+     The max joint speeds sent with every command of a segment are
      :func:`~mcss_control.coordination.online.max_joint_speeds` of the joint step (``speed_margin`` ·
      |Δφ|/Δt, at least ``min_speed_radps``).
   3. The motion-card driver (:class:`mcss_drivers.driver_core.motion_card.MotionCardDriverCore`): its
@@ -108,11 +120,21 @@ from mcss_core.config import RigConfig
 from mcss_core.geometry import tilt_rad
 from mcss_planning.results import SCHEMA as PLAN_SCHEMA
 
-__all__ = ["PlanMotion", "CommandPath", "ReplayTrace", "ReplayFigures", "MODES", "HOLD_S", "MIN_AXIS_SPAN_M",
+__all__ = ["PlanMotion", "CommandPath", "ReplayTrace", "ReplayFigures", "MODES", "COMMAND_LAWS", "CRITERIA",
+           "HOLD_S", "MIN_AXIS_SPAN_M",
            "LAG_MIN_SPEED_MPS", "GEOMETRY_TOLERANCE_M", "plan_motion_from_document", "load_plan_result",
            "check_rig", "check_continuity", "base_unwrapped", "replay", "replay_figures", "plot_replay"]
 
 MODES = ("servo", "ideal-ends")
+#: issue 17's figures for a replay (:meth:`ReplayFigures.failed_criteria`): centre error at every plan
+#: sample, R² on every axis the planned centre spans more than ``motion_axis_span_m``, the residual swing
+#: (tilt in the hold), the window-averaged cable forces within ``tension_tolerance_pct`` of the plan or
+#: ``tension_tolerance_weight_pct`` of the weight, whichever is larger, no slack at any physics step
+CRITERIA = {"centre_error_max_mm": 5.0, "fitting_degree_min_pct": 99.5, "motion_axis_span_m": 0.05,
+            "residual_swing_max_deg": 0.5, "tension_tolerance_pct": 5.0, "tension_tolerance_weight_pct": 1.0}
+#: the coordinator's command laws between setpoints: the C² spline with the servo's feed-forward
+#: (:class:`~mcss_control.coordination.interpolation.SplineCommandLaw`, issue 17) or the straight line
+COMMAND_LAWS = ("spline", "linear")
 HOLD_S = 5.0  # s; the last command held after the plan's end (the residual swing's window)
 MIN_AXIS_SPAN_M = 1e-3  # m; an axis the planned centre spans less than this has no fitting degree
 LAG_MIN_SPEED_MPS = 1e-3  # m/s; the lag is measured where the plan moves at least this fast
@@ -126,7 +148,8 @@ class PlanMotion:
     """The parts of a plan result the replay uses: sample times ``t_s`` (K,) s (strictly increasing), the
     planned centre ``object_m`` (K, 3), robot ends ``ends_m`` (K, n, 3), joints ``joints_rad`` (K, n, 3),
     planned tensions ``tensions_n`` (K, n) N (NaN where none was planned), the rig and scenario names
-    and ``source`` (the file, for messages)."""
+    and ``source`` (the file, for messages); ``attachment_m`` (K, 3) the planned attachment points of a
+    plan made with the motion law (``motion.attachment_m``), None for a quasi-static plan."""
 
     t_s: np.ndarray
     object_m: np.ndarray
@@ -136,6 +159,14 @@ class PlanMotion:
     rig_name: str
     scenario: str
     source: str = "plan result"
+    attachment_m: Optional[np.ndarray] = None
+
+    def attachments_m(self, offset_m) -> np.ndarray:
+        """The planned attachment point per sample (K, 3): the motion law's (the payload tilted ahead of
+        its centre) where the plan has one, else the centre + the lumped offset ``offset_m``."""
+        if self.attachment_m is not None:
+            return self.attachment_m
+        return self.object_m + np.asarray(offset_m, dtype=float)
 
     @property
     def n_robots(self) -> int:
@@ -174,9 +205,11 @@ def plan_motion_from_document(doc: Any, source: str = "plan result") -> PlanMoti
         raise ValueError(f"{source}: not a plan result (no 'schema' key; `mcss plan` writes {PLAN_SCHEMA})")
     if doc["schema"] != PLAN_SCHEMA:
         raise ValueError(f"{source}: not a plan result (schema {doc['schema']!r}, expected {PLAN_SCHEMA!r})")
-    obj = doc.get("object")
+    # the robots part's samples: the motion law's shaped motion where the plan has one, else the planner's
+    part = "motion" if isinstance(doc.get("motion"), dict) else "object"
+    obj = doc.get(part)
     if not isinstance(obj, dict) or not obj.get("t_s"):
-        raise ValueError(f"{source}: the plan result has no payload path (object.t_s empty: the planning failed)")
+        raise ValueError(f"{source}: the plan result has no payload path ({part}.t_s empty: the planning failed)")
     robots = doc.get("robots")
     if not robots:
         raise ValueError(f"{source}: the plan result has no robots part (planned with --no-robots, or the "
@@ -184,13 +217,13 @@ def plan_motion_from_document(doc: Any, source: str = "plan result") -> PlanMoti
     if not isinstance(robots, list) or not all(isinstance(r, dict) for r in robots):
         raise ValueError(f"{source}: robots: expected a list of {{end_m, joints_rad}} objects")
     try:
-        t = _field_array(obj["t_s"], "object.t_s", (None,))
+        t = _field_array(obj["t_s"], f"{part}.t_s", (None,))
         K = len(t)
         if K < 2:
-            raise ValueError("object.t_s: a motion needs at least two samples")
+            raise ValueError(f"{part}.t_s: a motion needs at least two samples")
         if np.any(np.diff(t) <= 0.0):
-            raise ValueError("object.t_s: must be strictly increasing")
-        H = _field_array(obj.get("position_m"), "object.position_m", (K, 3))
+            raise ValueError(f"{part}.t_s: must be strictly increasing")
+        H = _field_array(obj.get("position_m"), f"{part}.position_m", (K, 3))
         ends, joints = [], []
         for k, r in enumerate(robots):
             for key in ("end_m", "joints_rad"):
@@ -209,13 +242,17 @@ def plan_motion_from_document(doc: Any, source: str = "plan result") -> PlanMoti
             T = np.full((K, n), np.nan)
         else:
             T = _field_array(raw_t, "tensions_n", (K, n), finite=False)  # null where none was planned
+        att = None
+        if part == "motion":
+            att = _field_array(obj.get("attachment_m"), "motion.attachment_m", (K, 3))
         rig_name = doc.get("rig")
         if not isinstance(rig_name, str) or not rig_name:
             raise ValueError("rig: expected the rig's name")
     except ValueError as exc:
         raise ValueError(f"{source}: {exc}") from None
     return PlanMotion(t_s=t, object_m=H, ends_m=np.stack(ends, axis=1), joints_rad=np.stack(joints, axis=1),
-                      tensions_n=T, rig_name=rig_name, scenario=str(doc.get("scenario", "")), source=source)
+                      tensions_n=T, rig_name=rig_name, scenario=str(doc.get("scenario", "")), source=source,
+                      attachment_m=att)
 
 
 def load_plan_result(path) -> PlanMotion:
@@ -238,7 +275,7 @@ def load_plan_result(path) -> PlanMotion:
 def check_rig(motion: PlanMotion, rig: RigConfig) -> None:
     """ValueError ('rig mismatch: ...') unless ``rig`` is the plan's: same name and number of robots, the
     plan's joints inside the rig's limits, their forward kinematics on the plan's ends and every cable
-    (end → planned attachment, lumped) of the rig's length, within :data:`GEOMETRY_TOLERANCE_M`."""
+    (end → planned attachment, :meth:`PlanMotion.attachments_m`) of the rig's length, within :data:`GEOMETRY_TOLERANCE_M`."""
     if not isinstance(rig, RigConfig):
         raise ValueError(f"rig: expected RigConfig, got {type(rig).__name__}")
     where = f"{motion.source}: rig mismatch"
@@ -263,7 +300,7 @@ def check_rig(motion: PlanMotion, rig: RigConfig) -> None:
     if not np.allclose(offs, offs[0]):
         raise ValueError(f"{where}: rig {rig.name!r} has distributed attachments; the replay (the plant) "
                          f"supports the lumped attachment only")
-    lengths = np.linalg.norm(motion.ends_m - (motion.object_m + offs[0])[:, None, :], axis=-1)
+    lengths = np.linalg.norm(motion.ends_m - motion.attachments_m(offs[0])[:, None, :], axis=-1)
     dev = np.abs(lengths - rig.cable.length_m)
     if float(dev.max()) > GEOMETRY_TOLERANCE_M:
         i, k = (int(x) for x in np.unravel_index(int(np.argmax(dev)), dev.shape))
@@ -344,6 +381,29 @@ class CommandPath:
     device_tick_s: Optional[float] = None
     online: Any = None
     card: Any = None
+    command_law: str = "spline"
+    servo_model: Any = None
+
+    @classmethod
+    def for_rig(cls, rig: RigConfig, *, command_law: str = "spline", plant_servo_scale: float = 1.0,
+                **kw) -> "CommandPath":
+        """The graph's command path for ``rig``: the emulated cards' servos are the rig file's servo
+        (``servo``), its natural frequency times ``plant_servo_scale`` (1: the controller's model is
+        exact; 0.9 / 1.1: the plant's servo 10 % off the model the feed-forward compensates)."""
+        from mcss_drivers.fake.faults import FakeRigOptions
+
+        scale = val.positive(plant_servo_scale, "plant_servo_scale")
+        card = FakeRigOptions(servo_natural_frequency_radps=scale * rig.servo_natural_frequency_radps,
+                              servo_damping_ratio=rig.servo_damping_ratio)
+        return cls(command_law=command_law, card=card, **kw)
+
+    def servo_for(self, rig: RigConfig):
+        """The servo model the commands compensate: ``servo_model``, or the rig file's servo."""
+        from mcss_control.coordination.interpolation import ServoModel
+
+        if self.servo_model is not None:
+            return self.servo_model
+        return ServoModel(rig.servo_natural_frequency_radps, rig.servo_damping_ratio)
 
     def __post_init__(self) -> None:
         from mcss_control.coordination.online import OnlineParams
@@ -369,11 +429,21 @@ class CommandPath:
             raise ValueError(f"CommandPath.card: expected FakeRigOptions, got {type(self.card).__name__}")
         if self.card.servo_order != 2:
             raise ValueError("CommandPath.card.servo_order: the MuJoCo plant's servos are second order")
+        val.one_of(self.command_law, "CommandPath.command_law", COMMAND_LAWS)
+        if self.servo_model is not None:
+            from mcss_control.coordination.interpolation import ServoModel
 
-    def describe(self) -> str:
-        return (f"setpoints every {self.setpoint_period_s:g} s, commands at {self.command_rate_hz:g} Hz, speed "
-                f"cap {self.max_joint_speed_radps:g} rad/s, device tick {self.device_tick_s * 1e3:g} ms, servo "
-                f"ω_n {self.card.servo_natural_frequency_radps:g} rad/s")
+            if not isinstance(self.servo_model, ServoModel):
+                raise ValueError(f"CommandPath.servo_model: expected ServoModel, got {type(self.servo_model).__name__}")
+
+    def describe(self, rig: Optional[RigConfig] = None) -> str:
+        law = "straight lines" if self.command_law == "linear" else "C2 spline"
+        if self.command_law == "spline" and (self.servo_model is not None or rig is not None):
+            m = self.servo_for(rig)
+            law += f" + feed-forward of a servo at ω_n {m.natural_frequency_radps:g} rad/s, ζ {m.damping_ratio:g}"
+        return (f"setpoints every {self.setpoint_period_s:g} s, commands at {self.command_rate_hz:g} Hz ({law}), "
+                f"speed cap {self.max_joint_speed_radps:g} rad/s, device tick {self.device_tick_s * 1e3:g} ms, "
+                f"plant servo ω_n {self.card.servo_natural_frequency_radps:g} rad/s")
 
 
 # -- the replay -------------------------------------------------------------------------------------------
@@ -382,7 +452,8 @@ class ReplayTrace:
     """What the plant did, every device tick: ``t_s`` (J,) replay time (plan time − t_s[0]; 0 = the
     settled start), ``object_m`` / ``attachment_m`` (J, 3), ``ends_m`` (J, n, 3), ``quat_wxyz`` (J, 4),
     ``tilt_rad`` (J,), ``tensions_n`` (J, n) (row j > 0: the mean over the tick ending at t_s[j]; row 0 the
-    start's), the ``mode``, the ``path`` (servo mode), ``commands_sent`` and ``commands_refused`` (by the
+    start's), ``tensions_step_min_n`` (J, n) the least force of each cable at any physics step of the
+    tick, the ``mode``, the ``path`` (servo mode), ``commands_sent`` and ``commands_refused`` (by the
     driver's checks), ``hold_s``."""
 
     mode: str
@@ -400,6 +471,7 @@ class ReplayTrace:
     commands_sent: int = 0
     commands_refused: int = 0
     setpoint_t_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tensions_step_min_n: Optional[np.ndarray] = None
     setpoint_joints_rad: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
 
     @property
@@ -421,18 +493,21 @@ class ReplayTrace:
 
 
 class _Recorder:
-    def __init__(self, n_ticks: int, n: int):
+    def __init__(self, n_ticks: int, n: int, plant):
+        self.plant = plant
         self.obj = np.empty((n_ticks + 1, 3))
         self.att = np.empty((n_ticks + 1, 3))
         self.ends = np.empty((n_ticks + 1, n, 3))
         self.quat = np.empty((n_ticks + 1, 4))
         self.tens = np.empty((n_ticks + 1, n))
+        self.tens_min = np.empty((n_ticks + 1, n))
         self.j = 0
 
     def add(self, ps) -> None:
         j = self.j
         self.obj[j], self.att[j], self.ends[j] = ps.object_m, ps.attachment_m, ps.ends_m
         self.quat[j], self.tens[j] = ps.object_quat_wxyz, ps.tensions.tensions_n
+        self.tens_min[j] = self.plant.force_min_n
         self.j += 1
 
 
@@ -447,7 +522,7 @@ def _run_servo(plant, rig: RigConfig, sp_t: np.ndarray, sp_q: np.ndarray, path: 
                rec: _Recorder) -> Tuple[int, int]:
     """The servo mode's loop (module docstring): setpoints, the coordinator's interpolated commands and
     speeds, the driver's checks and cap, the cards, the plant at the device tick."""
-    from mcss_control.coordination.interpolation import CommandInterpolator
+    from mcss_control.coordination.interpolation import SPLINE_LOOKAHEAD, CommandInterpolator, SplineCommandLaw
     from mcss_control.coordination.online import max_joint_speeds
     from mcss_drivers.driver_core.motion_card import MotionCardDriverCore
     from mcss_drivers.fake.motion_card import FakeMotionCard
@@ -462,17 +537,22 @@ def _run_servo(plant, rig: RigConfig, sp_t: np.ndarray, sp_q: np.ndarray, path: 
                             damping_ratio=card_opt.servo_damping_ratio, max_speed_radps=card_opt.card_max_speed_radps,
                             max_accel_radps2=card_opt.card_max_accel_radps2) for k in range(n)]
     drivers = [MotionCardDriverCore(k + 1, lim[k], path.max_joint_speed_radps) for k in range(n)]
+    tick, cmd_period = path.device_tick_s, 1.0 / path.command_rate_hz
+    spline = path.command_law == "spline"
     interp = CommandInterpolator()
+    law = SplineCommandLaw(path.setpoint_period_s, path.servo_for(rig), lead_s=0.5 * cmd_period)
+    if spline:  # every setpoint reaches the law SPLINE_LOOKAHEAD periods or more before its time
+        for t_k, q_k in zip(sp_t, sp_q):
+            law.push(float(t_k), q_k)
     q_solution = sp_q[0].copy()  # the coordinator's previous solution: seeded with the (start) joints
     speeds = np.zeros((n, 3))
     sent = refused = 0
-    tick, cmd_period = path.device_tick_s, 1.0 / path.command_rate_hz
     eps = 1e-9
     next_sp, next_cmd = 1, 0.0
 
     def send(t: float) -> None:
         nonlocal sent, refused
-        q = interp.target(t)
+        q = law.command(t, lim) if spline else interp.target(t)
         for k in range(n):
             out = drivers[k].check_command(q[k], speeds[k])
             if out.accepted:
@@ -489,12 +569,17 @@ def _run_servo(plant, rig: RigConfig, sp_t: np.ndarray, sp_q: np.ndarray, path: 
             speeds = max_joint_speeds(q_new - q_solution, dt, path.online)
             interp.start(q_solution, q_new, float(sp_t[next_sp]), dt)
             q_solution = q_new
-            send(t)
+            if not spline:
+                send(t)
             next_sp += 1
         if next_cmd <= t + eps:  # the 50 Hz command ticker, while a segment plays
             while next_cmd <= t + eps:
                 next_cmd += cmd_period
-            if interp.active:
+            if spline:
+                # the spline's commands until it has come to rest on the last setpoint
+                if t <= sp_t[-1] + (SPLINE_LOOKAHEAD + 1) * path.setpoint_period_s:
+                    send(t)
+            elif interp.active:
                 send(t)
                 if next_sp >= len(sp_t) and interp.finished(t):
                     interp.stop()  # the last target is sent: the cards hold it
@@ -550,7 +635,7 @@ def replay(motion: PlanMotion, rig: RigConfig, mode: str = "servo", *, hold_s: f
     n_ticks = int(math.ceil((motion.duration_s + hold) / tick - 1e-9))
     q0 = motion.joints_rad[0]
     plant = _make_plant(rig, q0, path.card)
-    rec = _Recorder(n_ticks, rig.n_robots)
+    rec = _Recorder(n_ticks, rig.n_robots, plant)
     rec.add(plant.state)
     sent = refused = 0
     sp_t, sp_q = resample_at_period(motion.t_s - motion.t_s[0], motion.joints_rad, path.setpoint_period_s)
@@ -560,7 +645,8 @@ def replay(motion: PlanMotion, rig: RigConfig, mode: str = "servo", *, hold_s: f
         _run_ideal(plant, motion, tick, n_ticks, rec)
     tilt = np.array([tilt_rad(q) for q in rec.quat])
     return ReplayTrace(mode=mode, t_s=np.arange(n_ticks + 1) * tick, object_m=rec.obj, attachment_m=rec.att,
-                       ends_m=rec.ends, quat_wxyz=rec.quat, tilt_rad=tilt, tensions_n=rec.tens, hold_s=hold,
+                       ends_m=rec.ends, quat_wxyz=rec.quat, tilt_rad=tilt, tensions_n=rec.tens,
+                       tensions_step_min_n=rec.tens_min, hold_s=hold,
                        tick_s=tick, physics_step_s=plant.timestep_s, path=path if mode == "servo" else None,
                        commands_sent=sent, commands_refused=refused, setpoint_t_s=sp_t, setpoint_joints_rad=sp_q)
 
@@ -608,6 +694,11 @@ class ReplayFigures:
     commands_sent: int
     commands_refused: int
     command_path: Optional[str]
+    residual_swing_deg: float = float("nan")
+    tension_window_error_max_pct: Optional[float] = None
+    tension_tolerance_ratio_max: Optional[float] = None
+    tension_step_min_n: float = float("nan")
+    motion_axes: Tuple[str, ...] = ()
 
     def to_dict(self) -> Dict[str, Any]:
         return dataclasses.asdict(self)
@@ -642,8 +733,31 @@ class ReplayFigures:
             f"{self.tension_min_limit_n:g} N",
             f"  robot ends: max {self.end_error_max_mm:.1f} mm off the plan; attachment point max "
             f"{self.attachment_error_max_mm:.2f} mm",
+            f"  issue 17: residual swing {self.residual_swing_deg:.3f}° (tilt in the hold); cable forces averaged "
+            f"over each plan sample: error max {num(self.tension_window_error_max_pct, '.2f')} %, "
+            f"{num(self.tension_tolerance_ratio_max, '.2f')} of the tolerance (5 % or 1 % of the weight); least "
+            f"force at any physics step {self.tension_step_min_n:.2f} N",
+            "  issue 17 criteria: " + ("all met" if not self.failed_criteria() else
+                                       "NOT met: " + "; ".join(self.failed_criteria())),
         ]
         return lines
+
+    def failed_criteria(self) -> List[str]:
+        """The issue-17 figures this replay misses (empty: all met; :data:`CRITERIA`)."""
+        out = []
+        if self.centre_error_max_mm > CRITERIA["centre_error_max_mm"]:
+            out.append(f"centre error {self.centre_error_max_mm:.2f} > {CRITERIA['centre_error_max_mm']:g} mm")
+        for a in self.motion_axes:
+            r2 = self.fitting_degree_pct.get(a)
+            if r2 is None or r2 < CRITERIA["fitting_degree_min_pct"]:
+                out.append(f"R² {a} {r2} < {CRITERIA['fitting_degree_min_pct']:g} %")
+        if not self.residual_swing_deg <= CRITERIA["residual_swing_max_deg"]:
+            out.append(f"residual swing {self.residual_swing_deg:.3f} > {CRITERIA['residual_swing_max_deg']:g}°")
+        if self.tension_tolerance_ratio_max is None or self.tension_tolerance_ratio_max > 1.0:
+            out.append(f"cable forces {self.tension_tolerance_ratio_max} of the tolerance")
+        if not self.tension_step_min_n > 0.0:
+            out.append(f"slack: a cable at {self.tension_step_min_n:.3f} N at some physics step")
+        return out
 
 
 def replay_figures(motion: PlanMotion, rig: RigConfig, trace: ReplayTrace) -> ReplayFigures:
@@ -686,6 +800,27 @@ def replay_figures(motion: PlanMotion, rig: RigConfig, trace: ReplayTrace) -> Re
     tmin = float(rig.tension_limits_n[0])
     slack = float(np.count_nonzero(np.any(forces <= 0.0, axis=1))) * trace.tick_s
     below = float(np.count_nonzero(np.any(forces < tmin, axis=1))) * trace.tick_s
+    # issue 17: the cable forces averaged over each plan sample's window (the tick means whose midpoints
+    # fall within half a sample period of it) against the plan, with the tolerance
+    dt_plan = float(np.median(np.diff(t))) if len(t) > 1 else trace.tick_s
+    tt = trace.tension_t_s[1:]
+    lo_i = np.searchsorted(tt, t - 0.5 * dt_plan, side="left")
+    hi_i = np.searchsorted(tt, t + 0.5 * dt_plan, side="right")
+    csum = np.concatenate([np.zeros((1, forces.shape[1])), np.cumsum(forces, axis=0)])
+    cnt = np.maximum(hi_i - lo_i, 1)[:, None]
+    T_win = (csum[hi_i] - csum[lo_i]) / cnt
+    w_err = w_ratio = None
+    if np.any(ok):
+        weight = rig.object.mass_kg * rig.gravity_mps2
+        dT = np.abs(T_win[ok] - T_plan[ok])
+        w_err = float(np.max(100.0 * dT / T_plan[ok]))
+        tol = np.maximum(CRITERIA["tension_tolerance_pct"] / 100.0 * T_plan[ok],
+                         CRITERIA["tension_tolerance_weight_pct"] / 100.0 * weight)
+        w_ratio = float(np.max(dT / tol))
+    step_min = float(np.min(trace.tensions_step_min_n[1:])) if trace.tensions_step_min_n is not None \
+        else float("nan")
+    swing_deg = math.degrees(float(trace.tilt_rad[after].max())) if np.any(after) else float("nan")
+    axes = tuple(a for j, a in enumerate("xyz") if float(np.ptp(H[:, j])) > CRITERIA["motion_axis_span_m"])
     ends = _interp_rows(t, trace.pose_t_s, trace.ends_m)
     att = _interp_rows(t, trace.pose_t_s, trace.attachment_m)
     offs = np.asarray(rig.attachment_offsets_m, dtype=float)[0]
@@ -702,10 +837,12 @@ def replay_figures(motion: PlanMotion, rig: RigConfig, trace: ReplayTrace) -> Re
         tension_min_n=round(float(forces.min()), 3), tension_max_n=round(float(forces.max()), 3),
         tension_min_limit_n=tmin, start_offset_mm=round(float(np.linalg.norm(trace.object_m[0] - H[0])) * 1e3, 4),
         end_error_max_mm=round(float(np.linalg.norm(ends - motion.ends_m, axis=-1).max()) * 1e3, 4),
-        attachment_error_max_mm=round(float(np.linalg.norm(att - (H + offs), axis=1).max()) * 1e3, 4),
+        attachment_error_max_mm=round(float(np.linalg.norm(att - motion.attachments_m(offs), axis=1).max()) * 1e3, 4),
         plan_joint_speed_max_radps=round(plan_speed, 4), commands_sent=trace.commands_sent,
         commands_refused=trace.commands_refused,
-        command_path=trace.path.describe() if trace.path is not None else None)
+        command_path=trace.path.describe(rig) if trace.path is not None else None,
+        residual_swing_deg=round(swing_deg, 4), tension_window_error_max_pct=_opt(w_err, 3),
+        tension_tolerance_ratio_max=_opt(w_ratio, 4), tension_step_min_n=round(step_min, 4), motion_axes=axes)
 
 
 # -- the plot ---------------------------------------------------------------------------------------------

@@ -140,13 +140,14 @@ def test_ideal_ends_lag_and_tilt_are_the_closed_forms(line_result, capsys):
     assert f["commands_sent"] == 0 and f["command_path"] is None
 
 
-def test_through_the_servos_the_lag_is_the_command_path_plus_the_servo(line_result, capsys, tmp_path):
-    """The default mode: the commanded targets trail the plan by one setpoint period (the coordinator's
-    interpolation toward each new setpoint) and a critically damped servo trails a ramp by 2ζ/ω_n, so at
-    the peak speed v the centre lags by about v (Δt + 2ζ/ω_n); within 10 %. Every command is accepted,
-    at the drivers' 0.5 rad/s; the text report and the plot come out."""
+def test_with_straight_lines_the_lag_is_the_command_path_plus_the_servo(line_result, capsys, tmp_path):
+    """The earlier command law (--command-law linear): the commanded targets trail the plan by one
+    setpoint period (the coordinator's interpolation toward each new setpoint) and a critically damped
+    servo trails a ramp by 2ζ/ω_n, so at the peak speed v the centre lags by about v (Δt + 2ζ/ω_n);
+    within 10 %. Every command is accepted, at the drivers' 0.5 rad/s; the text report and the plot come
+    out."""
     plot = tmp_path / "out" / "replay.png"
-    f = replay_json(capsys, line_result, "--plot", plot)
+    f = replay_json(capsys, line_result, "--plot", plot, "--command-law", "linear")
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     path = rp.CommandPath()
     card = FakeRigOptions()
@@ -166,6 +167,32 @@ def test_through_the_servos_the_lag_is_the_command_path_plus_the_servo(line_resu
     lines = rp.ReplayFigures(**f).describe()  # the text report of the same figures
     assert lines[0].startswith("mcss replay: scenario1 on paper_sim, servo")
     assert any("fitting degree R²" in ln for ln in lines) and any("residual swing" in ln for ln in lines)
+    assert "straight lines" in f["command_path"]
+
+
+@pytest.mark.parametrize("scale", [1.0, 0.9, 1.1])
+def test_the_spline_with_the_servo_feedforward_follows_the_plan(line_result, capsys, scale):
+    """The default command law (issue 17, points 3 and 4): a C2 spline through the setpoints, commanded
+    with the servo's feed-forward q + (2ζ/ω_n) q̇ + q̈/ω_n². With the rig's servo model exact the ends
+    follow the plan to a fraction of a millimetre and the centre lags only by the payload's own tilt
+    (d sin θ, 0.84 mm at this line's peak: the line has no attachment lead); with the plant's servo 10 %
+    off the model the ends trail by the uncompensated part of the ramp lag, |1 − 1/s| 2ζ/ω_n v (about
+    26 mm at v = 0.43 m/s) — measured, and bounded here at 40 % above that."""
+    f = replay_json(capsys, line_result, "--plant-servo-scale", scale)
+    v_max = 1.875 * DISTANCE_M / DURATION_S
+    rig = load_rig("paper_sim")
+    ramp_lag = 2.0 * rig.servo_damping_ratio / rig.servo_natural_frequency_radps * v_max
+    print(f"\nspline, plant servo x{scale}: lag {f['lag_max_mm']:.2f} mm, ends {f['end_error_max_mm']:.2f} mm, "
+          f"centre {f['centre_error_max_mm']:.2f} mm (ramp lag without feed-forward {ramp_lag * 1e3:.1f} mm); {f}")
+    assert f["commands_refused"] == 0 and "feed-forward" in f["command_path"]
+    if scale == 1.0:
+        assert f["end_error_max_mm"] < 0.5
+        assert f["lag_max_mm"] < 1.5 and f["centre_error_max_mm"] < 2.0
+        assert f["fitting_degree_pct"]["x"] > 99.999
+    else:
+        uncompensated = abs(1.0 - 1.0 / scale) * ramp_lag
+        assert 0.3 * uncompensated * 1e3 < f["end_error_max_mm"] < 1.4 * uncompensated * 1e3
+    assert f["tension_step_min_n"] > 0.0 and f["slack_s"] == 0.0
 
 
 def test_the_replay_sends_the_graphs_commands():
@@ -247,3 +274,50 @@ def test_a_process_error_has_no_traceback(tmp_path):
     p = subprocess.run([sys.executable, "-m", "mcss_control.cli", "replay", str(tmp_path / "nope.json")],
                        capture_output=True, text=True, timeout=120)
     _one_error_line(p.returncode, p.stderr, "nope.json: no such file")
+
+
+@pytest.fixture(scope="module")
+def shaped_plans(tmp_path_factory):
+    """`mcss plan --algorithm sdbo-idwa` on a shipped scenario of each rig: the motion law's plans."""
+    out = {}
+    for scenario in ("scenario1", "lab"):
+        path = tmp_path_factory.mktemp("plans") / f"{scenario}.json"
+        p = subprocess.run([sys.executable, "-m", "mcss_control.cli", "plan", scenario, "--algorithm", "sdbo-idwa",
+                            "--seed", "1", "--output", str(path)], capture_output=True, text=True, timeout=900)
+        assert p.returncode == 0, p.stderr
+        out[scenario] = path
+    return out
+
+
+@pytest.mark.parametrize("scenario", ["scenario1", "lab"])
+def test_a_shaped_plan_through_the_servos_meets_issue_17s_figures(shaped_plans, capsys, scenario):
+    """Issue 17, point 5, on a shipped scenario of each rig (the ten generated per rig: `mcss bench
+    motion`): through the servos with the graph's command law, the centre within 5 mm of the plan at every
+    sample, R² ≥ 99.5 % on every axis the plan moves along, the residual swing ≤ 0.5°, the cable forces
+    (averaged over each plan sample) within 5 % of the plan or 1 % of the weight, no slack at any physics
+    step. The scenario1 plan is the one whose base joint went through its ±π stop before (robot 3, t ≈ 18 s)."""
+    f = replay_json(capsys, shaped_plans[scenario])
+    print(f"\n{scenario}: {f}")
+    assert rp.ReplayFigures(**f).failed_criteria() == []
+    assert f["commands_refused"] == 0 and f["motion_axes"]
+    doc = json.loads(shaped_plans[scenario].read_text())
+    q = np.stack([np.asarray(r["joints_rad"]) for r in doc["robots"]], axis=1)
+    assert np.abs(np.diff(q[..., 0], axis=0)).max() < 0.1  # no base joint wraps through ±π
+    lim = load_rig(doc["rig"]).joint_limits_rad
+    assert np.all(q >= lim[None, ..., 0] + 0.02 - 1e-6) and np.all(q <= lim[None, ..., 1] - 0.02 + 1e-6)
+
+
+def test_the_quasi_static_plan_of_the_same_path_swings(shaped_plans, tmp_path, capsys):
+    """The same planner trajectory coordinated as the paper's quasi-static model (`--quasi-static`) and
+    replayed the same way misses the figures by far: what the motion law is for."""
+    path = tmp_path / "qs.json"
+    p = subprocess.run([sys.executable, "-m", "mcss_control.cli", "plan", "lab", "--algorithm", "sdbo-idwa",
+                        "--seed", "1", "--quasi-static", "--output", str(path)], capture_output=True, text=True,
+                       timeout=900)
+    assert p.returncode == 0, p.stderr
+    f = replay_json(capsys, path)
+    shaped = replay_json(capsys, shaped_plans["lab"])
+    print(f"\nlab quasi-static: centre {f['centre_error_max_mm']} mm, swing {f['residual_swing_deg']}°; shaped: "
+          f"{shaped['centre_error_max_mm']} mm, {shaped['residual_swing_deg']}°")
+    assert rp.ReplayFigures(**f).failed_criteria()
+    assert f["centre_error_max_mm"] > 5.0 * shaped["centre_error_max_mm"]

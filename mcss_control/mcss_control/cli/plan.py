@@ -35,6 +35,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "the spec's global stage")
     p.add_argument("--weights", default=None,
                    help="DQN weights file (.pt with its sidecar JSON; default: the committed weights)")
+    p.add_argument("--quasi-static", action="store_true",
+                   help="coordinate the robots along the planner's trajectory as it is (the paper's quasi-static "
+                        "model) instead of the motion law's shaped, swing-free motion (mcss_core.motion_law)")
     p.add_argument("--no-robots", action="store_true",
                    help="skip the force-position coordination (no robots/tensions_n in the result)")
     p.set_defaults(handler=run)
@@ -52,14 +55,47 @@ def stability_map_for(scenario, quiet: bool = False):
 
 def run(args: argparse.Namespace) -> int:
     from mcss_core.config import load_scenario
-    from mcss_planning.fused import plan_sdbo_idwa
-    from mcss_planning.planners import PlanRequest, plan_global
-    from mcss_planning.results import plan_result_document
+    from mcss_planning.results import json_safe
 
     if args.algorithm not in ALGORITHMS:
         raise McssError(ErrorCode.UNKNOWN_PLANNER,
                         f"--algorithm {args.algorithm!r} is not one of {', '.join(ALGORITHMS)}")
     scenario = load_scenario(args.scenario)
+    doc, outcome = plan_document(scenario, args)
+    text = json.dumps(json_safe(doc), indent=1, allow_nan=False)
+    if args.output:
+        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.output).write_text(text + "\n")
+    else:
+        print(text)
+    if outcome.evaluation is None:
+        raise McssError(outcome.error_code, outcome.error_message)
+    summary = (f"mcss plan: {scenario.name} {doc['algorithm_label']} seed {args.seed}: "
+               f"{'success' if doc['success'] else 'NOT successful'}, length "
+               f"{doc['path_length_m']:.3f} m, fitness {doc['fitness']:.4f}, collisions {doc['collisions']}, "
+               f"min clearance {doc['min_clearance_m']:.3f} m, runtime {doc['runtime_s']:.2f} s")
+    print(summary, file=sys.stderr)
+    if "coordination" in doc:
+        co = doc["coordination"]
+        print(f"mcss plan: robots: tensions {co['tension_min_n']:.1f}..{co['tension_max_n']:.1f} N "
+              f"(limits {co['tension_limits_n'][0]:g}..{co['tension_limits_n'][1]:g}), "
+              f"{'feasible' if co['feasible'] else 'INFEASIBLE'}, {len(co['collision_events'])} cable/end "
+              f"collision event(s), min separation {co['min_robot_separation_m']:.2f} m, "
+              f"coordination {co['runtime_s']:.1f} s", file=sys.stderr)
+    if not doc["success"]:
+        print(f"mcss plan: {(doc['error'] or {}).get('message', outcome.error_message)}", file=sys.stderr)
+        return EXIT_NOT_SUCCESSFUL
+    return EXIT_OK
+
+
+def plan_document(scenario, args: argparse.Namespace):
+    """(the mcss.plan_result/1 document, the planner's outcome) of ``scenario`` with `mcss plan`'s options
+    ``args`` (algorithm, seed, iterations, population, collision, cable_check, weights, no_robots,
+    quasi_static); what `mcss plan` writes, for the benchmarks too."""
+    from mcss_planning.fused import plan_sdbo_idwa
+    from mcss_planning.planners import PlanRequest, plan_global
+    from mcss_planning.results import plan_result_document
+
     fused = args.algorithm in ("sdbo-idwa", "dwa")
     cable_check = bool(getattr(args, "cable_check", False))
     policy = None
@@ -103,48 +139,28 @@ def run(args: argparse.Namespace) -> int:
     doc = plan_result_document(outcome, extra=extra)
     if outcome.trajectory is not None and not getattr(args, "no_robots", False):
         _add_robots(doc, scenario, outcome, args)
-    from mcss_planning.results import json_safe
-
-    text = json.dumps(json_safe(doc), indent=1, allow_nan=False)
-    if args.output:
-        Path(args.output).parent.mkdir(parents=True, exist_ok=True)
-        Path(args.output).write_text(text + "\n")
-    else:
-        print(text)
-    if outcome.evaluation is None:
-        raise McssError(outcome.error_code, outcome.error_message)
-    summary = (f"mcss plan: {scenario.name} {doc['algorithm_label']} seed {args.seed}: "
-               f"{'success' if doc['success'] else 'NOT successful'}, length "
-               f"{doc['path_length_m']:.3f} m, fitness {doc['fitness']:.4f}, collisions {doc['collisions']}, "
-               f"min clearance {doc['min_clearance_m']:.3f} m, runtime {doc['runtime_s']:.2f} s")
-    print(summary, file=sys.stderr)
-    if "coordination" in doc:
-        co = doc["coordination"]
-        print(f"mcss plan: robots: tensions {co['tension_min_n']:.1f}..{co['tension_max_n']:.1f} N "
-              f"(limits {co['tension_limits_n'][0]:g}..{co['tension_limits_n'][1]:g}), "
-              f"{'feasible' if co['feasible'] else 'INFEASIBLE'}, {len(co['collision_events'])} cable/end "
-              f"collision event(s), min separation {co['min_robot_separation_m']:.2f} m, "
-              f"coordination {co['runtime_s']:.1f} s", file=sys.stderr)
-    if not doc["success"]:
-        print(f"mcss plan: {(doc['error'] or {}).get('message', outcome.error_message)}", file=sys.stderr)
-        return EXIT_NOT_SUCCESSFUL
-    return EXIT_OK
+    return doc, outcome
 
 
 def _add_robots(doc, scenario, outcome, args) -> None:
-    """Robot-end/joint trajectories and tensions at the same 0.1 s samples (spec §8); collisions and
-    success then count the cables and robot ends too."""
-    from mcss_control.robots_result import coordinate_plan, robots_document
+    """Robot-end/joint trajectories and tensions (spec §8) along the motion law's shaped motion (the
+    `motion` entry, 0.1 s samples; `--quasi-static`: along the planner's trajectory itself); collisions
+    and success then count the cables, the robot ends and the shaped payload path too."""
+    from mcss_control.robots_result import coordinate_plan, motion_document, robots_document
+    from mcss_core.motion_law import MotionLawParams
 
     # the optimiser of the robot-end trajectories: the planner's own, SDBO for the executors and the DQN
     alg = "sdbo" if args.algorithm in ("sdbo-idwa", "dwa", "dqn") else args.algorithm
     try:
-        res = coordinate_plan(scenario, outcome.trajectory, alg, args.seed, args.iterations, args.population)
+        res, motion = coordinate_plan(scenario, outcome.trajectory, alg, args.seed, args.iterations,
+                                      args.population, law=None if getattr(args, "quasi_static", False) else MotionLawParams())
     except McssError as exc:
         doc["success"] = False
         doc["error"] = {"code": int(exc.code), "name": exc.code.name, "message": f"coordination: {exc.message}"}
         return
     robots = robots_document(scenario, res)
+    if motion is not None:
+        doc["motion"] = motion_document(motion)
     doc.update(robots)
     co = robots["coordination"]
     doc["collisions"] = int(doc["collisions"] or 0) + len(co["collision_events"])

@@ -12,9 +12,9 @@ EXIT_OK, EXIT_ERROR = 0, 2
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("replay", help="run a plan result open loop through the MuJoCo plant",
                        description="Run the robots part of a `mcss plan` result (mcss.plan_result/1) open loop "
-                                   "through the MuJoCo plant: by default the arms get the commands the graph "
-                                   "would send (setpoints every dt_s, the coordinator's 50 Hz interpolation and "
-                                   "speeds, the drivers' cap) through the plant's servos; with --ideal-ends the "
+                                   "through the MuJoCo plant: by default the arms get the commands of the "
+                                   "command path (setpoints every dt_s, a C2 spline through them with the servo's "
+                                   "feed-forward at 50 Hz, the drivers' cap) through the plant's servos; with --ideal-ends the "
                                    "ends follow the plan exactly. Prints, time-aligned with the plan: the "
                                    "fitting degree R² per axis, centre error and lag, tilt, residual swing, "
                                    "tension error and slack time (definitions: mcss_control.replay). "
@@ -26,6 +26,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON line with every figure instead of text")
     p.add_argument("--plot", metavar="OUT.png", help="also draw planned vs achieved path, tensions and tilt")
     p.add_argument("--rig", help="shipped rig name or rig file (default: the rig the result names)")
+    p.add_argument("--command-law", choices=("spline", "linear"), default="spline",
+                   help="the coordinator's commands between setpoints: spline (default: C2 spline through the "
+                        "setpoints with the servo's feed-forward, issue 17) or linear (straight lines toward each "
+                        "new setpoint, the earlier law)")
+    p.add_argument("--plant-servo-scale", type=float, default=1.0,
+                   help="the plant's servo natural frequency as a multiple of the rig file's (the model the "
+                        "feed-forward compensates): 0.9 or 1.1 replay a servo 10 %% off the model (default 1)")
     p.add_argument("--hold-s", type=float, default=None,
                    help="s the last command is held after the plan's end (the residual swing's window; default 5)")
     p.set_defaults(handler=run)
@@ -46,8 +53,12 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--hold-s: must be > 0, got {args.hold_s!r}")
     rp.check_rig(motion, rig)
     mode = "ideal-ends" if args.ideal_ends else "servo"
+    scale = float(getattr(args, "plant_servo_scale", 1.0))
+    if not 0.1 <= scale <= 10.0:
+        raise ValueError(f"--plant-servo-scale: expected a factor in [0.1, 10], got {scale!r}")
+    path = rp.CommandPath.for_rig(rig, command_law=getattr(args, "command_law", "spline"), plant_servo_scale=scale)
     try:
-        trace = rp.replay(motion, rig, mode, hold_s=hold)
+        trace = rp.replay(motion, rig, mode, hold_s=hold, path=path)
     except RuntimeError as exc:  # the plant (mujoco missing, a diverged simulation): one line, no traceback
         print(f"mcss replay: error: {exc}", file=sys.stderr)
         return EXIT_ERROR

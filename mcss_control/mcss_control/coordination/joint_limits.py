@@ -3,11 +3,35 @@ to its limits (spec §2.2), with a trigonometry-free test of the default branch 
 Tests check it against ``kinematics``. Pure."""
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-__all__ = ["JointLimits", "joint_violation"]
+__all__ = ["JointLimits", "joint_violation", "JOINT_LIMIT_MARGIN_RAD", "rig_within_margin"]
+
+#: rad; online and offline placement keep every joint this far inside its limits [DESIGN CHOICE]
+JOINT_LIMIT_MARGIN_RAD = 0.05
 
 _TWO_PI = 2.0 * np.pi
+
+
+def rig_within_margin(rig, margin_rad: float, joints=(0, 1, 2)):
+    """``rig`` with the ranges of ``joints`` (indices, default all three) shrunk by ``margin_rad`` at both
+    ends, the base joint's [-π, π] too: its ends are one hard stop (a formation crossing it would need a
+    near-full turn of the arm), and a placement on a limit leaves a warm-started solver no room.
+    ValueError if a range empties."""
+    lim = np.array(rig.joint_limits_rad, dtype=float)
+    m = float(margin_rad)
+    if not np.isfinite(m) or m < 0.0:
+        raise ValueError(f"joint_limit_margin_rad: expected a finite number >= 0, got {margin_rad!r}")
+    sel = list(joints)
+    lim[:, sel, 0] += m
+    lim[:, sel, 1] -= m
+    if np.any(lim[..., 1] <= lim[..., 0]):
+        raise ValueError(f"joint_limit_margin_rad: {m} leaves an empty joint range")
+    robots = tuple(dataclasses.replace(r, joint_limits_rad=tuple(tuple(map(float, lim[k, j])) for j in range(3)))
+                   for k, r in enumerate(rig.robots))
+    return dataclasses.replace(rig, robots=robots)
 
 
 def _limit_excess(q, lo, hi):

@@ -69,25 +69,77 @@ from mcss_core import trajectory as trj
 from mcss_core import validation as val
 from mcss_core.config import Scenario
 from mcss_core.errors import ErrorCode, McssError
+from mcss_core.motion_law import ShapedMotion
 from mcss_core.world import World
 from mcss_planning.optim import Termination, minimize
 
+from .joint_limits import rig_within_margin
 from .params import ALGORITHMS, CoordinationParams, check_rig_lumped
 from .problem import RobotEndProblem
 from .results import CoordinationResult
-from .sampling import fill_nominal, nominal_placement, resample_object_trajectory
+from .sampling import continuous_nominal, fill_nominal, nominal_placement, resample_object_trajectory
 
-__all__ = ["coordinate"]
+__all__ = ["coordinate", "smooth_ends"]
 
 
-def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajectory, algorithm: str = "sdbo",
+def smooth_ends(t, P, A, L: float, width_s: float, rig=None) -> np.ndarray:
+    """The robot ends (K, n, 3) at uniform times ``t`` smoothed by two centred moving averages of
+    ``width_s`` (a triangle; held at the first and last sample, a motion starts and ends at rest), then
+    put back on each cable's sphere about the attachment A (K, 3). The per-sample placement switches
+    its active constraints from one sample to the next (a kink: 1.9 rad/s² of elbow acceleration in one
+    0.1 s sample on scenario1, beyond the cards' 1 rad/s², and the arm's lag then swings the payload);
+    the ends may move along the sphere without moving the attachment, so smoothing them does not change
+    what the payload does (the tensions are recomputed from equilibrium afterwards). With ``rig``, a
+    sample whose smoothed ends leave some arm's reach or joint limits (an end on a constraint the
+    averaging pulls across: seen on scenario6) takes the largest share 1, ½, ¼ or 0 of its smoothing that
+    keeps every arm a valid IK branch."""
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 1.0
+    w = int(round(width_s / dt))
+    if w < 2 or len(t) < 3:
+        return P
+    box = np.full(w, 1.0 / w)
+    out = np.array(P, dtype=float)
+    for _ in range(2):
+        pad = np.concatenate([np.repeat(out[:1], w, axis=0), out, np.repeat(out[-1:], w, axis=0)])
+        flat = pad.reshape(len(pad), -1)
+        sm = np.stack([np.convolve(flat[:, c], box, mode="same") for c in range(flat.shape[1])], axis=1)
+        out = sm.reshape(pad.shape)[w:w + len(t)]
+
+    def on_spheres(Q, rows=slice(None)):
+        a = A[rows][:, None, :]
+        d = Q - a
+        return a + L * d / np.linalg.norm(d, axis=-1, keepdims=True)
+
+    if rig is None:
+        return on_spheres(out)
+
+    def valid(Q):
+        ik = kin.inverse_kinematics(Q, rig.bases_m, rig.links_m, rig.joint_limits_rad)
+        return np.all(np.any(ik.valid, axis=-1), axis=-1)  # (K,)
+
+    ok_before = valid(np.asarray(P, dtype=float))
+    result = on_spheres(out)
+    bad = ok_before & ~valid(result)
+    for share in (0.5, 0.25, 0.0):
+        if not np.any(bad):
+            break
+        trial = on_spheres(np.asarray(P)[bad] + share * (out[bad] - np.asarray(P)[bad]), bad)
+        result[bad] = trial
+        bad = ok_before & ~valid(result)
+    return result
+
+
+def coordinate(scenario: Union[Scenario, World], object_trajectory: Union[trj.Trajectory, ShapedMotion],
+               algorithm: str = "sdbo",
                rng: Optional[np.random.Generator] = None, *, iterations: int = 100, population: int = 30,
                params: CoordinationParams = CoordinationParams()) -> CoordinationResult:
     """Force–position coordination of an executed payload trajectory (spec §8; see the module docstring).
 
     scenario: a Scenario or its :class:`mcss_core.world.World` (rig and obstacles, static and moving ones
         evaluated at the sample times); a Scenario is made a World once here.
-    object_trajectory: time-stamped payload centre positions (≥ 2 samples).
+    object_trajectory: time-stamped payload centre positions (≥ 2 samples), or a
+        :class:`mcss_core.motion_law.ShapedMotion` (coordinated at its own samples with its accelerations
+        and its attachment points ahead of the centre; ``params.n_samples`` must be None).
     algorithm: 'pso', 'dbo', 'idbo', 'sdbo' (``mcss_planning.optim``) or 'nominal' (no optimisation).
     rng: numpy Generator, the only source of randomness (required unless algorithm is 'nominal').
     iterations, population: optimiser budget (spec §8.4: 100 and 30).
@@ -113,15 +165,29 @@ def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajecto
     rig = world.rig
     check_rig_lumped(rig)
     L = float(rig.cable.length_m)
+    # the placement and the penalties keep the joints the margin inside their limits (params): the base
+    # joint's ±π stop (a formation carried across it would ask the arm for a near-full turn; IK angles
+    # taken modulo 2π hid that), and along a shaped motion every joint, room for the servo feed-forward,
+    # which commands a joint moving toward a limit (2ζ/ω_n) q̇ ahead of it; final checks: the rig's limits
+    placement_rig = rig_within_margin(rig, params.joint_limit_margin_rad, params.joint_limit_margin_joints)
 
-    # 1. resample, accelerations
-    t, H, acc = resample_object_trajectory(object_trajectory, params.n_samples, params.resample_method,
-                                           params.sg_window, params.sg_polyorder)
-    A = H + rig.attachment_offsets_m[0]
+    # 1. resample, accelerations (a shaped motion brings its own, and the attachment ahead of the centre)
+    if isinstance(object_trajectory, ShapedMotion):
+        if params.n_samples is not None:
+            raise ValueError("params.n_samples: a ShapedMotion is coordinated at its own samples (None)")
+        t, H = np.array(object_trajectory.t_s), np.array(object_trajectory.position_m)
+        acc, A = np.array(object_trajectory.acceleration_mps2), np.array(object_trajectory.attachment_m)
+    else:
+        t, H, acc = resample_object_trajectory(object_trajectory, params.n_samples, params.resample_method,
+                                               params.sg_window, params.sg_polyorder)
+        A = H + rig.attachment_offsets_m[0]
 
     # 2. nominal
     t_nom = time.perf_counter()
-    placement = nominal_placement(rig, H, acc, params.continuity_weight)
+    if isinstance(object_trajectory, ShapedMotion):  # a motion to execute: no jumps, another start if need be
+        placement, start_rotation = continuous_nominal(placement_rig, H, acc, params.continuity_weight, A)
+    else:
+        placement, start_rotation = nominal_placement(placement_rig, H, acc, params.continuity_weight), 0.0
     nominal_runtime = time.perf_counter() - t_nom
     nom_reason = tuple(str(r) for r in placement.reason)
     finite_rows = np.all(np.isfinite(placement.ends_m), axis=(1, 2))
@@ -136,7 +202,8 @@ def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajecto
     # 3. optimisation of the offsets
     t_opt = time.perf_counter()
     obstacles = world.obstacles_at(t)
-    problem = RobotEndProblem(rig, obstacles, t, H, acc, P0, params, with_stability=(algorithm == "sdbo"))
+    problem = RobotEndProblem(placement_rig, obstacles, t, H, acc, P0, params, with_stability=(algorithm == "sdbo"),
+                              A=A)
     D = 3 * problem.M * problem.n
     zero = np.zeros((1, D))
     nominal_fitness = float(problem.combine(problem.terms(zero)[0])[0])
@@ -156,6 +223,8 @@ def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajecto
     fitness = float(problem.combine(terms)[0])
     optimisation_runtime = time.perf_counter() - t_opt
     P = np.ascontiguousarray(problem.ends(best[None, :])[0])
+    if isinstance(object_trajectory, ShapedMotion) and params.end_smoothing_s > 0.0:
+        P = smooth_ends(t, P, A, L, params.end_smoothing_s, rig)
 
     # 4. joints, tensions, checks
     choice = kin.joint_trajectory(P, rig.bases_m, rig.links_m, rig.joint_limits_rad)
@@ -176,10 +245,17 @@ def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajecto
     cable_hit = clr.cable_clearance_m < 0.0
     end_hit = clr.end_clearance_m < 0.0
     obj_hit = clr.object_clearance_m < 0.0
+    # a base joint that steps more than π between samples went through its ±π stop (IK angles are taken
+    # modulo 2π): the arm would have to turn the long way round
+    wrap = np.zeros(problem.n_s, dtype=bool)
+    if problem.n_s > 1:
+        wrap[1:] = np.any(np.abs(np.diff(np.where(ik_ok[..., None], q, 0.0)[..., 0], axis=0)) > np.pi, axis=1)
     reasons = []
     for i in range(problem.n_s):  # per-sample labels (n_s strings; all checks above are vectorised)
         if not np.all(ik_ok[i]):
             reasons.append("unreachable")
+        elif wrap[i]:
+            reasons.append("base_wrap")
         elif not tr.feasible[i]:
             reasons.append(ten_reason[i])
         elif np.any(cable_hit[i]):
@@ -214,4 +290,5 @@ def coordinate(scenario: Union[Scenario, World], object_trajectory: trj.Trajecto
         fitness_terms={k: float(v[0]) for k, v in terms.items()}, stability=stability,
         average_curvature_radius_m=trj.mean_average_curvature_radius_m(np.swapaxes(P, 0, 1)),
         c_max_m=problem.c_max, optim=optim, used_nominal=used_nominal, runtime_s=runtime,
-        nominal_runtime_s=nominal_runtime, optimisation_runtime_s=optimisation_runtime)
+        nominal_runtime_s=nominal_runtime, optimisation_runtime_s=optimisation_runtime,
+        nominal_start_rotation_rad=start_rotation)

@@ -51,7 +51,6 @@ ErrorCode and the reason. Pure: numpy and the MCSS core only.
 """
 from __future__ import annotations
 
-import dataclasses
 import time
 from dataclasses import dataclass
 from typing import Optional
@@ -65,6 +64,7 @@ from mcss_core.config import RigConfig
 from mcss_core.errors import ErrorCode
 
 from . import step_guard as guard
+from .joint_limits import JOINT_LIMIT_MARGIN_RAD, rig_within_margin
 
 __all__ = ["OnlineParams", "SetpointSolution", "OnlineCoordinator", "max_joint_speeds"]
 
@@ -77,7 +77,7 @@ class OnlineParams:
     speed_margin: float = 1.5
     min_speed_radps: float = 0.5
     placement_load: str = "static"
-    joint_limit_margin_rad: float = 0.05
+    joint_limit_margin_rad: float = JOINT_LIMIT_MARGIN_RAD
     max_joint_step_rad: float = 0.35
     level_weight: float = st.DEFAULT_LEVEL_WEIGHT
 
@@ -125,17 +125,7 @@ class OnlineCoordinator:
             raise ValueError("rig.object.attachment: online coordination supports the lumped attachment only")
         self.rig = rig
         self.params = OnlineParams() if params is None else params
-        lim = np.array(rig.joint_limits_rad, dtype=float)
-        m = self.params.joint_limit_margin_rad
-        # every joint, the base joint's [-π, π] too: its ends are one hard stop, and a formation that
-        # crosses it would need a full turn of the arm in one setpoint
-        lim[..., 0] += m
-        lim[..., 1] -= m
-        if np.any(lim[..., 1] <= lim[..., 0]):
-            raise ValueError(f"joint_limit_margin_rad: {m} leaves an empty joint range")
-        robots = tuple(dataclasses.replace(r, joint_limits_rad=tuple(tuple(map(float, lim[k, j])) for j in range(3)))
-                       for k, r in enumerate(rig.robots))
-        self._prob = st.anchor_problem_from_rig(dataclasses.replace(rig, robots=robots),
+        self._prob = st.anchor_problem_from_rig(rig_within_margin(rig, self.params.joint_limit_margin_rad),
                                                 level_weight=self.params.level_weight)
         self.ends_m: Optional[np.ndarray] = None
         self.joints_rad: Optional[np.ndarray] = None
@@ -155,9 +145,12 @@ class OnlineCoordinator:
         return SetpointSolution(np.asarray(ends, float), np.asarray(joints, float), np.asarray(tens, float),
                                 np.zeros((n, 3)), False, code, reason, time.perf_counter() - t0)
 
-    def solve(self, position_m, acceleration_mps2=(0.0, 0.0, 0.0), dt_s: float = 0.1) -> SetpointSolution:
-        """Ends, joints and tensions for the payload at ``position_m`` with ``acceleration_mps2``.
-        On success the solution becomes the previous one; on failure nothing changes."""
+    def solve(self, position_m, acceleration_mps2=(0.0, 0.0, 0.0), dt_s: float = 0.1,
+              attachment_m=None) -> SetpointSolution:
+        """Ends, joints and tensions for the payload at ``position_m`` with ``acceleration_mps2``, its
+        attachment at ``attachment_m`` (default: the centre + the lumped offset; the motion law's puts
+        it ahead of the centre). On success the solution becomes the previous one; on failure nothing
+        changes."""
         t0 = time.perf_counter()
         n = self.rig.n_robots
         nan3 = np.full((n, 3), np.nan)
@@ -165,6 +158,8 @@ class OnlineCoordinator:
             H = val.vector3(position_m, "position_m")
             acc = val.vector3(acceleration_mps2, "acceleration_mps2")
             val.positive(dt_s, "dt_s")
+            A = H + self.rig.attachment_offsets_m[0] if attachment_m is None else val.vector3(attachment_m,
+                                                                                             "attachment_m")
         except ValueError as exc:
             return self._infeasible(ErrorCode.INVALID_GOAL, str(exc), nan3, nan3, np.full(n, np.nan), t0)
         if not self.seeded:
@@ -172,14 +167,14 @@ class OnlineCoordinator:
                                     np.full(n, np.nan), t0)
         w_c = self.params.continuity_weight
         max_step = guard.step_limit_rad(self.params.max_joint_step_rad, dt_s)
-        first = self._place(H, acc, w_c, t0)
+        first = self._place(H, acc, w_c, t0, A)
         if isinstance(first, SetpointSolution):
             return first
         P, q, T, dq = first
         if guard.jumps(dq, max_step):
             # the warm start slid to another formation of the flat least-variance family: once more with
             # continuity 100x heavier before refusing (the tensions are checked the same way)
-            again = self._place(H, acc, guard.retry_continuity_weight(w_c), t0)
+            again = self._place(H, acc, guard.retry_continuity_weight(w_c), t0, A)
             if isinstance(again, SetpointSolution) or guard.jumps(again[3], max_step):
                 return self._infeasible(ErrorCode.UNREACHABLE, guard.refusal_reason(H, dq, max_step), P, q, T, t0)
             P, q, T, dq = again
@@ -187,7 +182,7 @@ class OnlineCoordinator:
         self.ends_m, self.joints_rad = P, q
         return SetpointSolution(P, q, T, speeds, True, ErrorCode.NONE, "", time.perf_counter() - t0)
 
-    def _place(self, H: np.ndarray, acc: np.ndarray, w_c: float, t0: float):
+    def _place(self, H: np.ndarray, acc: np.ndarray, w_c: float, t0: float, A: np.ndarray):
         """Placement with continuity weight ``w_c`` from the previous ends, IK nearest the previous joints,
         tensions from equilibrium: (ends, joints, tensions, |Δφ|), or the infeasible SetpointSolution."""
         n = self.rig.n_robots
@@ -195,10 +190,10 @@ class OnlineCoordinator:
         prev_e, prev_q = self.ends_m, self.joints_rad
         load_acc = acc if self.params.placement_load == "dynamic" else None
         pl = st.place_anchors_problem(self._prob, H, load_acc, w_c, previous_ends_m=prev_e, initial_ends_m=prev_e,
-                                      multistart=False)
+                                      multistart=False, attachments_m=A)
         if not bool(pl.feasible):
             pl = st.place_anchors_problem(self._prob, H, load_acc, w_c, previous_ends_m=prev_e,
-                                          initial_ends_m=prev_e, multistart=True)
+                                          initial_ends_m=prev_e, multistart=True, attachments_m=A)
         P = np.asarray(pl.ends_m, dtype=float)
         if not bool(pl.feasible) or not np.all(np.isfinite(P)):
             reason = str(pl.reason)
@@ -211,7 +206,6 @@ class OnlineCoordinator:
                                                   ik.on_axis[None]), self.rig.joint_limits_rad,
                                      initial_joints_rad=prev_q)
         q = np.asarray(choice.joints_rad[0], dtype=float)
-        A = H + self.rig.attachment_offsets_m[0]
         tr = st.tensions(P, A, self.rig.object.mass_kg, self.rig.tension_limits_n, acc, self.rig.gravity_mps2)
         T = np.asarray(tr.tensions_n, dtype=float)
         if not np.all(choice.ok):

@@ -12,7 +12,10 @@ from mcss_core import validation as val
 from mcss_core.config import RigConfig
 from mcss_planning.optim import available_algorithms
 
-__all__ = ["ALGORITHMS", "CoordinationParams", "check_rig_lumped"]
+#: rad; the offline placement's joint-limit margin (see CoordinationParams.joint_limit_margin_rad)
+OFFLINE_JOINT_LIMIT_MARGIN_RAD = 0.02
+
+__all__ = ["ALGORITHMS", "CoordinationParams", "check_rig_lumped", "OFFLINE_JOINT_LIMIT_MARGIN_RAD"]
 
 #: optimiser names accepted by :func:`coordinate`; 'nominal' skips the optimisation (zero offsets).
 ALGORITHMS = tuple(available_algorithms()) + ("nominal",)
@@ -41,6 +44,26 @@ class CoordinationParams:
     resample_method: 'linear' (default, [DESIGN CHOICE]: keeps the executed polyline) or 'cubic'.
     sg_window, sg_polyorder: Savitzky–Golay filter of the acceleration estimate (trajectory defaults).
     optimizer_options: keyword options passed to ``mcss_planning.optim.minimize`` (e.g. {'obl': False}).
+    joint_limit_margin_rad: the placement and the joint penalty keep every joint this far inside its
+        limits [DESIGN CHOICE, default :data:`OFFLINE_JOINT_LIMIT_MARGIN_RAD` 0.02 rad]: the base joint's
+        ±π stop included (IK angles taken modulo 2π let formations cross it), and room for the servo
+        feed-forward's lead (2ζ/ω_n q̇ = 0.5 s × q̇ ahead of a joint moving toward a limit). Narrower than
+        the online coordinator's 0.05 rad (:data:`.joint_limits.JOINT_LIMIT_MARGIN_RAD`, room for a
+        warm-started solver): on scenario1 (sdbo-idwa, seed 1) 0.05 rad put the nominal start formation's
+        cable 3 through an obstacle (32 colliding samples, 12 left after the optimisation), 0.02 rad none.
+        The reported feasibility uses the rig's limits.
+    joint_limit_margin_joints: which joints keep that margin: (0,) by default, the base joint's stop
+        only (the spec's quasi-static coordination otherwise unchanged: the lab's §10.9 tension target of
+        8.2 N held, 8.21 N with every joint's margin); (0, 1, 2) along the motion law's shaped motion,
+        which the servo feed-forward executes.
+    end_smoothing_s: along a shaped motion (:mod:`mcss_core.motion_law`), the final ends are smoothed over
+        this width and put back on the cable spheres (:func:`.offline.smooth_ends`; 0: off) [DESIGN CHOICE].
+    offset_end_order: 1 (spec §8.4): the offsets vanish at the first and last sample; 2: with zero slope
+        there too (:func:`.sampling.offset_basis`), so the ends start and stop at rest with the payload.
+    reach_margin: the reach penalty keeps the ends this share of the shell inside it, as the nominal
+        placement does (its m_r, 0.02); 0 (spec §8.4) lets the optimised ends reach a stretched elbow,
+        where the joint rates for a smooth end motion grow without bound (seen: 1.1 rad/s² at the elbow
+        of an arm at 99.9 % of its reach).
     """
 
     n_samples: Optional[int] = 100
@@ -60,6 +83,11 @@ class CoordinationParams:
     sg_window: int = trj.DEFAULT_SG_WINDOW
     sg_polyorder: int = trj.DEFAULT_SG_POLYORDER
     optimizer_options: Optional[Mapping[str, Any]] = None
+    joint_limit_margin_rad: float = OFFLINE_JOINT_LIMIT_MARGIN_RAD
+    joint_limit_margin_joints: tuple = (0,)
+    end_smoothing_s: float = 0.5
+    offset_end_order: int = 1
+    reach_margin: float = 0.0
 
     def __post_init__(self) -> None:
         src = "CoordinationParams"
@@ -75,6 +103,13 @@ class CoordinationParams:
         for name in ("w_sm", "w_T", "w_S", "w_F", "w_pen", "continuity_weight", "w_tension_balance"):
             val.non_negative(getattr(self, name), f"{src}.{name}")
         val.number(self.constraint_margin, f"{src}.constraint_margin", ge=0.0, lt=0.1)
+        val.number(self.joint_limit_margin_rad, f"{src}.joint_limit_margin_rad", ge=0.0, lt=0.5)
+        val.non_negative(self.end_smoothing_s, f"{src}.end_smoothing_s")
+        if not set(self.joint_limit_margin_joints) <= {0, 1, 2}:
+            raise ValueError(f"{src}.joint_limit_margin_joints: expected joint indices 0..2, got "
+                             f"{self.joint_limit_margin_joints!r}")
+        val.one_of(self.offset_end_order, f"{src}.offset_end_order", (1, 2))
+        val.number(self.reach_margin, f"{src}.reach_margin", ge=0.0, lt=0.5)
         val.one_of(self.collision_mode, f"{src}.collision_mode", ("exact", "paper"))
         val.one_of(self.resample_method, f"{src}.resample_method", ("linear", "cubic"))
         val.integer(self.sg_window, f"{src}.sg_window", ge=1)

@@ -49,7 +49,7 @@ class RobotEndProblem:
     """Precomputed data and the batched F_rob of spec §8.4 (internal to :func:`.offline.coordinate`)."""
 
     def __init__(self, rig: RigConfig, obstacles: ObstacleSet, t, H, acc, P0, params: CoordinationParams,
-                 with_stability: bool):
+                 with_stability: bool, A=None):
         self.rig = rig
         self.params = params
         self.n = rig.n_robots
@@ -59,7 +59,7 @@ class RobotEndProblem:
         self.c_max = params.c_max_for(self.L)
         self.t = t
         self.H = H
-        self.A = H + rig.attachment_offsets_m[0]
+        self.A = H + rig.attachment_offsets_m[0] if A is None else np.asarray(A, dtype=float)
         self.P0 = P0
         self.f = np.ascontiguousarray(st.load_vector(rig.object.mass_kg, acc, rig.gravity_mps2, (self.n_s,)))
         self.tlim = tuple(float(v) for v in rig.tension_limits_n)
@@ -73,18 +73,23 @@ class RobotEndProblem:
         shrink = np.where(full, 0.0, np.minimum(m, 0.25 * (lim[..., 1] - lim[..., 0])))
         self.limits_pen = np.stack([lim[..., 0] + shrink, lim[..., 1] - shrink], axis=-1)
         self.joint_pen = JointLimits(self.limits_pen)
+        # the nominal ends' base-joint azimuth (front branch), followed continuously along the samples
+        self.base_full = full[:, 0]
+        self.base_limited = bool(np.any(~self.base_full))
+        self.psi_nom = np.unwrap(np.arctan2(P0[..., 1] - self.bases[:, 1], P0[..., 0] - self.bases[:, 0]), axis=0)
         self.shoulders = rig.shoulders_m
         self.rmin = np.abs(self.links[:, 1] - self.links[:, 2])
         self.rmax = self.links[:, 1] + self.links[:, 2]
         self.d_safe = float(rig.min_robot_separation_m)
-        self.rmin_pen = self.rmin * (1.0 + m)
-        self.rmax_pen = self.rmax * (1.0 - m)
+        mr = params.reach_margin
+        self.rmin_pen = self.rmin * (1.0 + m + mr)
+        self.rmax_pen = self.rmax * (1.0 - m - mr)
         self.d_safe_pen = self.d_safe * (1.0 + m)
         t_lo, t_hi = (float(v) for v in rig.tension_limits_n)
         self.tlim_pen = (t_lo + m * (t_hi - t_lo), t_hi - m * (t_hi - t_lo))
         self.pi, self.pj = np.triu_indices(self.n, 1)
         self.with_stability = with_stability
-        self.phi = offset_basis(self.n_s, self.M)
+        self.phi = offset_basis(self.n_s, self.M, params.offset_end_order)
         steps = np.linalg.norm(np.diff(P0, axis=0), axis=-1)
         self.ds_bar = max(float(np.mean(steps)), 1e-9 * self.L)
         self.P0c = tuple(np.ascontiguousarray(P0[..., c]) for c in range(3))
@@ -96,6 +101,21 @@ class RobotEndProblem:
         self.mode = params.collision_mode
         self.obstacles = obstacles
         self._broad_phase()
+
+    def _base_wrap_excess(self, px, py) -> np.ndarray:
+        """(N,) Σ over samples and robots of how far (rad) the base joint, followed continuously from the
+        nominal ends, goes beyond its limits. The wrapped excess of ``joint_violation`` is at most the
+        margin inside a ±π stop (past it φ1 wraps to the other side, inside the range again), so an
+        offset carrying an end across the stop cost almost nothing; here φ1 is the nominal's plus the
+        offset's turn from it (within ±π: the offsets are far shorter than the reach), so a crossing
+        costs its full depth. Robots whose base turns a full circle add nothing."""
+        if not self.base_limited:
+            return np.zeros(px.shape[0])
+        turn = np.arctan2(py - self.bases[:, 1], px - self.bases[:, 0]) - self.psi_nom
+        phi = self.psi_nom + (turn + np.pi) % _TWO_PI - np.pi
+        lo, hi = self.limits_pen[:, 0, 0], self.limits_pen[:, 0, 1]
+        ex = np.maximum(0.0, phi - hi) + np.maximum(0.0, lo - phi)
+        return np.where(self.base_full, 0.0, ex).sum(axis=(1, 2))
 
     # -- collision broad phase ------------------------------------------------------------------------
     def _broad_phase(self) -> None:
@@ -265,7 +285,7 @@ class RobotEndProblem:
         excess_t = (np.maximum(0.0, lo_t - T) + np.maximum(0.0, T - hi_t)).sum(axis=(1, 2))
         p_ten = (excess_t + residual) / (tmax - tmin)
         viol, rho = joint_violation(px, py, pz, self.bases, self.links, self.joint_pen, return_rho=True)
-        p_joint = viol.sum(axis=(1, 2))
+        p_joint = viol.sum(axis=(1, 2)) + self._base_wrap_excess(px, py)
         p_reach = (np.maximum(0.0, rho - self.rmax_pen) + np.maximum(0.0, self.rmin_pen - rho)).sum(axis=(1, 2))
         p_cab, p_end = self._collision_penalties(px, py, pz)
         t_mean = T.mean(axis=2)

@@ -76,6 +76,9 @@ class CoordinationResult:
     runtime_s: float
     nominal_runtime_s: float
     optimisation_runtime_s: float
+    #: rad: the start formation's turn about the vertical that kept the nominal's joints continuous
+    #: (0: the default start; None: no start tried did; sampling.continuous_nominal)
+    nominal_start_rotation_rad: Optional[float] = 0.0
 
     @property
     def n_samples(self) -> int:

@@ -316,6 +316,8 @@ class MujocoPlant:
         mujoco.mj_forward(m, d)
         self._check("start")
         self._force = d.sensordata[self._force_adr].copy()
+        #: per cable, the least force at any physics step of the last advance (N; slack: 0)
+        self.force_min_n = self._force.copy()
         self._prev_velocity = d.qvel[self._pv:self._pv + 3].copy()
         self.steps = 0
         self._state = self._make_state(np.zeros(3))
@@ -360,15 +362,18 @@ class MujocoPlant:
         self._targets = tgt
         n_steps = max(1, int(round(dt / self.timestep_s)))
         force = np.zeros(self.n_cables)
+        fmin = np.full(self.n_cables, np.inf)
         a, b = self._force_slice
         sensor = d.sensordata
         step = mujoco.mj_step
         for _ in range(n_steps):
             step(m, d)
             np.add(force, sensor[a:b], out=force)
+            np.minimum(fmin, sensor[a:b], out=fmin)
         self.steps += n_steps
         self._check("step")
         self._force = force / n_steps
+        self.force_min_n = fmin
         v = d.qvel[self._pv:self._pv + 3].copy()
         acc = (v - self._prev_velocity) / (n_steps * self.timestep_s)
         self._prev_velocity = v
@@ -399,6 +404,7 @@ class MujocoPlant:
         m.actuator_forcelimited[act] = 0
         m.actuator_ctrllimited[act] = 0
         force = np.zeros(n)
+        fmin = np.full(n, np.inf)
         try:
             for i in range(len(q)):
                 # semi-implicit Euler: q' = q + h (v + h a); with v = qd - h a / 2 it lands on the motion's
@@ -409,12 +415,14 @@ class MujocoPlant:
                 d.ctrl[act] = (q[i] + (qdd[i] + two_zw * v) / w2).ravel()
                 mujoco.mj_step(m, d)
                 force += d.sensordata[self._force_adr]
+                np.minimum(fmin, d.sensordata[self._force_adr], out=fmin)
         finally:
             m.actuator_forcelimited[:] = limited
             m.actuator_ctrllimited[:] = ctrl_limited
         self.steps += len(q)
         self._check("step")
         self._force = force / len(q)
+        self.force_min_n = fmin
         v = d.qvel[self._pv:self._pv + 3].copy()
         acc = (v - self._prev_velocity) / (len(q) * self.timestep_s)
         self._prev_velocity = v
