@@ -32,17 +32,20 @@ def register(sub: argparse._SubParsersAction) -> None:
                            help="global planners only (PSO, DBO, IDBO, SDBO), no SDBO-IDWA or DQN")
             q.add_argument("--algorithms", default=None,
                            help=f"comma-separated subset of {','.join(TABLE4_ALGORITHMS)} (default: all)")
-    from mcss_control.cli import bench_goals, bench_graph_cpu
+    from mcss_control.cli import bench_goals, bench_graph_cpu, bench_motion
 
     bench_graph_cpu.register(b)
     bench_goals.register(b)
+    bench_motion.register(b)
     p.set_defaults(handler=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from mcss_control.cli import bench_goals, bench_graph_cpu
+    from mcss_control.cli import bench_goals, bench_graph_cpu, bench_motion
     from mcss_planning.bench import tables
 
+    if args.bench == "motion":
+        return bench_motion.run(args)
     if args.bench == "graph-cpu":
         return bench_graph_cpu.run(args)
     if args.bench == "goals":
