@@ -6,6 +6,7 @@ attachment to the robot end) and robot-end spheres against static and moving obs
 """
 from __future__ import annotations
 
+import dataclasses
 from typing import Dict, List, Optional, Tuple
 
 import numpy as np
@@ -40,17 +41,20 @@ def coordinate_plan(scenario, trajectory, algorithm: str, seed: int, iterations:
     Along a shaped motion whose joints would ask more than :data:`JOINT_RATE_USE` of the joint speed
     cap or of the servo's acceleration limit (:func:`joint_demand`), the planner's trajectory is run
     slower there (:func:`mcss_core.motion_law.retime`, the same path) and shaped and coordinated again,
-    up to :data:`RETIME_PASSES` times. Returns the coordination and the shaped motion (None without a law)."""
-    # along a shaped motion the formation's continuity is 10x the spec's w_c: the least-variance family is
-    # flat, and with w_c = 0.1 a formation slid round a nearly resting payload (a robot end 3 m in 2 s on
-    # gen_a_seed2, 1.8x the joint rates the cards allow), a reconfiguration per sample that no slower
-    # time law removes; w_c = 1 kept it within them there (tensions 39-46 N against 39-46 N)
+    up to :data:`RETIME_PASSES` times; samples still beyond the caps themselves are then infeasible
+    ('joint_rate'). Returns the coordination and the shaped motion (None without a law)."""
+    # along a shaped motion the formation's continuity is 100x the spec's w_c: the least-variance family
+    # is flat, and with w_c = 0.1 a formation slid round a nearly resting payload (a robot end 3 m in 2 s
+    # on gen_a_seed2, 1.8x the joint rates the cards allow), a reconfiguration per sample that no slower
+    # time law removes. gen_a_seed2's nominal, joint demand / tensions: w_c 0.1: 1.81 / 39-46 N, 1: 0.81
+    # / 39-46 N, 10: 0.81 / 34-48 N, 100: 0.50 / 16-78 N (`mcss bench motion`, 29 scenarios: w_c 1 met
+    # issue 17's figures on 23, w_c 10 with the rotated starts on 25: not a clean comparison of w_c);
     # and the optimised offsets start and stop at rest (the payload hangs still there) and keep the
     # placement's reach margin (a stretched elbow turns a smooth end motion into a joint kink)
     params = CoordinationParams(n_samples=None) if law is None else \
         CoordinationParams(n_samples=None, continuity_weight=MOTION_CONTINUITY_WEIGHT, offset_end_order=2,
                            reach_margin=st.anchor_problem_from_rig(scenario.rig).reach_margin,
-                           joint_limit_margin_joints=(0, 1, 2))
+                           joint_limit_margin_joints=(0, 1, 2), axis_margin=MOTION_AXIS_MARGIN)
 
     def run(traj_or_motion):
         return coordinate(scenario, traj_or_motion, algorithm, np.random.default_rng([seed, 8]),
@@ -73,11 +77,20 @@ def coordinate_plan(scenario, trajectory, algorithm: str, seed: int, iterations:
         # slower where the arms cannot follow: the rate 1/demand, a little under it (the warp's smoothing)
         rate = np.clip(0.95 / np.maximum(np.nan_to_num(demand, nan=1.0), 1.0), 0.02, 1.0)
         t, H = retime(t, H, motion.t_s, rate, law.kernel_s(motion.omega_radps), dt)
+    # what is still beyond the caps themselves (a formation that reconfigures per sample, which no slower
+    # time law removes) is infeasible: the arms cannot follow it
+    over = np.nan_to_num(joint_demand(res.joints_rad, dt, v_cap / JOINT_RATE_USE, a_cap / JOINT_RATE_USE),
+                         nan=0.0) > 1.0
+    if np.any(over):
+        reason = tuple("joint_rate" if o and r == "ok" else r for o, r in zip(over, res.reason))
+        res = dataclasses.replace(res, reason=reason, feasible=res.feasible & ~over)
     return res, motion
 
 
 #: w_c of the nominal placement along a shaped motion [DESIGN CHOICE; spec §8.3: 0.1] (coordinate_plan)
 MOTION_CONTINUITY_WEIGHT = 10.0
+#: the ends' distance from their bases' vertical axes along a shaped motion, × (a2 + a3) [DESIGN CHOICE]
+MOTION_AXIS_MARGIN = 0.2
 #: offline plans keep every joint's speed and acceleration within this share of the caps (the drivers'
 #: max_joint_speed_radps, the rig's servo max_accel_radps2); the mission's joint_speed_use for paths
 JOINT_RATE_USE = 0.8

@@ -142,3 +142,21 @@ def test_retime_keeps_the_path_and_stretches_the_time(rate, points):
     np.testing.assert_allclose(H2[0], H[0]) and np.testing.assert_allclose(H2[-1], H[-1], atol=1e-9)
     v = np.linalg.norm(np.diff(H2, axis=0), axis=1) / np.diff(t2)
     assert v.max() <= 0.3 * rate * (1 + 1e-6) + 1e-9
+
+
+def test_the_online_state_is_the_causal_shaped_motion():
+    """shaped_state_at (the online form, from the input alone) equals shape_motion's causal samples,
+    given the input to state_horizon_s past the query; older samples than a kernel do not matter."""
+    from mcss_core.motion_law import shaped_state_at, state_horizon_s
+
+    t, H = _trajectory([(0.0, 0.0, 1.0), (0.8, 0.3, 1.2), (0.9, -0.5, 1.0)])
+    p = MotionLawParams()
+    m = shape_motion(t, H, PAPER, p)
+    for i in range(3, len(m.t_s) - 3, 9):
+        tq = m.t_s[i]
+        known = t <= tq + state_horizon_s(p) + 0.1  # the stream so far (one sample past the horizon)
+        recent = known & (t >= tq - p.kernel_s(pendulum_omega_radps(PAPER)) - 0.2)
+        s = shaped_state_at(tq, t[recent], H[recent], PAPER, p)
+        np.testing.assert_allclose(s.position_m, m.position_m[i], atol=1e-9)
+        np.testing.assert_allclose(s.acceleration_mps2, m.acceleration_mps2[i], atol=1e-6)
+        np.testing.assert_allclose(s.attachment_m, m.attachment_m[i], atol=1e-9)

@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         q.add_argument("--out", default="docs", help="output folder (default docs/)")
         if name == "table3":
             q.add_argument("--scenario", default="scenario1", help="scenario (default scenario1, as the paper)")
+            q.add_argument("--quasi-static", action="store_true",
+                           help="coordinate the executed trajectory as the paper does (100 samples, no motion law)")
         if name == "table4":
             q.add_argument("--static", action="store_true",
                            help="global planners only (PSO, DBO, IDBO, SDBO), no SDBO-IDWA or DQN")
@@ -74,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     elif args.bench == "table3":
         from mcss_control.cli.bench_table3 import table3
 
-        table3(args.runs, out, scenario=args.scenario)
+        table3(args.runs, out, scenario=args.scenario, quasi_static=args.quasi_static)
     elif args.bench == "ompl":
         tables.ompl(args.runs, args.jobs, out)
     else:

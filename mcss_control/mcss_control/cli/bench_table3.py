@@ -18,19 +18,24 @@ from mcss_planning.fused import plan_sdbo_idwa
 from mcss_planning.planners import PlanRequest, plan_global
 
 from mcss_control.coordination import coordinate, table3_metrics
+from mcss_control.robots_result import coordinate_plan
 
 ALGS = ("pso", "dbo", "sdbo", "sdbo-idwa")
 LABELS = {"pso": "PSO", "dbo": "DBO", "sdbo": "SDBO", "sdbo-idwa": "SDBO–IDWA"}
 
 
-def _one(scenario, smap, alg: str, seed: int) -> Dict:
+def _one(scenario, smap, alg: str, seed: int, quasi_static: bool = False) -> Dict:
     req = PlanRequest(algorithm="sdbo" if alg == "sdbo-idwa" else alg, seed=seed)
     out = plan_sdbo_idwa(scenario, req, smap) if alg == "sdbo-idwa" else plan_global(scenario, req, smap)
     rec = {"algorithm": alg, "seed": seed, "object_success": bool(out.success)}
     if out.trajectory is None:
         return rec
-    res = coordinate(scenario, out.trajectory, "sdbo" if alg == "sdbo-idwa" else alg,
-                     np.random.default_rng([seed, 8]))
+    opt = "sdbo" if alg == "sdbo-idwa" else alg
+    if quasi_static:  # the spec's §8.3-§8.4 as the paper has it: 100 samples of the executed trajectory
+        res = coordinate(scenario, out.trajectory, opt, np.random.default_rng([seed, 8]))
+    else:  # what `mcss plan` does: along the motion law's shaped motion (issue 17)
+        res, motion = coordinate_plan(scenario, out.trajectory, opt, seed)
+        rec["time_to_goal_s"] = float(motion.duration_s)
     m = table3_metrics(res).as_dict()
     rec.update(m)
     rec.update({"feasible": bool(np.all(res.feasible)), "end_collisions": int(res.end_collisions),
@@ -38,8 +43,9 @@ def _one(scenario, smap, alg: str, seed: int) -> Dict:
     return rec
 
 
-def table3(runs: int = 100, out_dir: Path = Path("docs"), scenario: str = "scenario1") -> Dict:
-    name = "table3" if scenario == "scenario1" else f"table3_{scenario}"
+def table3(runs: int = 100, out_dir: Path = Path("docs"), scenario: str = "scenario1",
+           quasi_static: bool = False) -> Dict:
+    name = ("table3" if scenario == "scenario1" else f"table3_{scenario}") + ("_quasi_static" if quasi_static else "")
     (out_dir / "data").mkdir(parents=True, exist_ok=True)
     sc = load_scenario(scenario)
     smap = stability_map_for_rig(sc.rig, workspace=sc.workspace).evaluate
@@ -47,16 +53,21 @@ def table3(runs: int = 100, out_dir: Path = Path("docs"), scenario: str = "scena
     recs: List[Dict] = []
     for alg in ALGS:
         for seed in seeds_for(scenario, runs):
-            recs.append(_one(sc, smap, alg, seed))
+            recs.append(_one(sc, smap, alg, seed, quasi_static))
     lab = load_scenario("lab")
     lab_map = stability_map_for_rig(lab.rig, workspace=lab.workspace).evaluate
-    lab_recs = [_one(lab, lab_map, "sdbo-idwa", seed) for seed in seeds_for("lab", max(3, runs // 5))]
+    lab_recs = [_one(lab, lab_map, "sdbo-idwa", seed, quasi_static) for seed in seeds_for("lab", max(3, runs // 5))]
     elapsed = time.perf_counter() - t0
     keys = ["total_length_m", "fitness", "average_curvature_radius_m"]
     lines = [f"# Table 3: force–position coordination ({scenario})", "",
              f"Command: `mcss bench table3 --scenario {scenario} --runs {runs}` ({elapsed:.0f} s). {machine_line()}.", "",
              "Each run: the algorithm plans the object path (SDBO–IDWA: executed with IDWA), then the same "
-             "algorithm optimises the robot-end offsets (spec §8.4; SDBO for SDBO–IDWA) on 100 samples. "
+             "algorithm optimises the robot-end offsets (spec §8.4; SDBO for SDBO–IDWA) "
+             + ("on 100 samples of the executed trajectory (the paper's quasi-static model). " if quasi_static else
+                "along the motion law's shaped motion at its 0.1 s samples, as `mcss plan` does (issue 17: the "
+                "dynamic placement at the leading attachment, continuity 10, offsets at rest at the ends, "
+                "smoothed ends, the time warp where the joints ask too much; sums over more samples than the "
+                "paper's 100, so F_rob and the lengths are not the quasi-static table's). ") +
              "'optimal' = the run with the lowest F_rob among runs whose robots are feasible and collision-free.",
              "", "| algorithm | runs feasible & collision-free | optimal Σ K_pk (m) | optimal F_rob | avg curvature radius (m) "
              "| tension min–max (N) | min robot separation (m) | runs with cable collisions | paper: length / F_rob / radius |",

@@ -185,7 +185,8 @@ def coordinate(scenario: Union[Scenario, World], object_trajectory: Union[trj.Tr
     # 2. nominal
     t_nom = time.perf_counter()
     if isinstance(object_trajectory, ShapedMotion):  # a motion to execute: no jumps, another start if need be
-        placement, start_rotation = continuous_nominal(placement_rig, H, acc, params.continuity_weight, A)
+        placement, start_rotation = continuous_nominal(placement_rig, H, acc, params.continuity_weight, A,
+                                                       axis_margin=params.axis_margin)
     else:
         placement, start_rotation = nominal_placement(placement_rig, H, acc, params.continuity_weight), 0.0
     nominal_runtime = time.perf_counter() - t_nom

@@ -64,6 +64,9 @@ class CoordinationParams:
         placement does (its m_r, 0.02); 0 (spec §8.4) lets the optimised ends reach a stretched elbow,
         where the joint rates for a smooth end motion grow without bound (seen: 1.1 rad/s² at the elbow
         of an arm at 99.9 % of its reach).
+    axis_margin: the nominal placement and the reach penalty keep every end this share of a2 + a3 away
+        from its base's vertical axis (0: off, spec), where the base joint turns fast for a slow end
+        (``statics.AnchorProblem.axis_margin``).
     """
 
     n_samples: Optional[int] = 100
@@ -88,6 +91,7 @@ class CoordinationParams:
     end_smoothing_s: float = 0.5
     offset_end_order: int = 1
     reach_margin: float = 0.0
+    axis_margin: float = 0.0
 
     def __post_init__(self) -> None:
         src = "CoordinationParams"
@@ -110,6 +114,7 @@ class CoordinationParams:
                              f"{self.joint_limit_margin_joints!r}")
         val.one_of(self.offset_end_order, f"{src}.offset_end_order", (1, 2))
         val.number(self.reach_margin, f"{src}.reach_margin", ge=0.0, lt=0.5)
+        val.number(self.axis_margin, f"{src}.axis_margin", ge=0.0, lt=0.5)
         val.one_of(self.collision_mode, f"{src}.collision_mode", ("exact", "paper"))
         val.one_of(self.resample_method, f"{src}.resample_method", ("linear", "cubic"))
         val.integer(self.sg_window, f"{src}.sg_window", ge=1)

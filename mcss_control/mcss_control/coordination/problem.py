@@ -85,6 +85,7 @@ class RobotEndProblem:
         self.rmin_pen = self.rmin * (1.0 + m + mr)
         self.rmax_pen = self.rmax * (1.0 - m - mr)
         self.d_safe_pen = self.d_safe * (1.0 + m)
+        self.axis_min = params.axis_margin * self.rmax if params.axis_margin > 0.0 else None
         t_lo, t_hi = (float(v) for v in rig.tension_limits_n)
         self.tlim_pen = (t_lo + m * (t_hi - t_lo), t_hi - m * (t_hi - t_lo))
         self.pi, self.pj = np.triu_indices(self.n, 1)
@@ -287,6 +288,9 @@ class RobotEndProblem:
         viol, rho = joint_violation(px, py, pz, self.bases, self.links, self.joint_pen, return_rho=True)
         p_joint = viol.sum(axis=(1, 2)) + self._base_wrap_excess(px, py)
         p_reach = (np.maximum(0.0, rho - self.rmax_pen) + np.maximum(0.0, self.rmin_pen - rho)).sum(axis=(1, 2))
+        if self.axis_min is not None:  # the ends kept off their bases' vertical axes (params.axis_margin)
+            r_h = np.hypot(px - self.bases[:, 0], py - self.bases[:, 1])
+            p_reach = p_reach + np.maximum(0.0, self.axis_min - r_h).sum(axis=(1, 2))
         p_cab, p_end = self._collision_penalties(px, py, pz)
         t_mean = T.mean(axis=2)
         balance = (np.var(T, axis=2) / np.maximum(t_mean * t_mean, 1e-300)).sum(axis=1)

@@ -71,10 +71,11 @@ def resample_object_trajectory(object_trajectory: trj.Trajectory, n_samples: Opt
 
 
 def nominal_placement(rig: RigConfig, positions_m, accelerations_mps2=None, continuity_weight: float = 0.1,
-                      attachments_m=None):
+                      attachments_m=None, axis_margin: float = 0.0):
     """Nominal robot ends P_k^0(u) of spec §8.3: ``statics.place_anchors_along_problem`` with w_c and the
-    dynamic load (lumped attachment only), the attachment at ``attachments_m`` when given."""
-    prob = st.anchor_problem_from_rig(rig)
+    dynamic load (lumped attachment only), the attachment at ``attachments_m`` when given, the ends
+    ``axis_margin`` × (a2 + a3) from their bases' axes (``AnchorProblem.axis_margin``)."""
+    prob = st.anchor_problem_from_rig(rig, axis_margin=axis_margin)
     return st.place_anchors_along_problem(prob, positions_m, accelerations_mps2, continuity_weight,
                                           attachments_m=attachments_m)
 
@@ -95,7 +96,7 @@ def largest_joint_step(rig: RigConfig, ends_m) -> float:
 
 
 def continuous_nominal(rig: RigConfig, positions_m, accelerations_mps2=None, continuity_weight: float = 0.1,
-                       attachments_m=None, max_step_rad: float = NOMINAL_MAX_STEP_RAD):
+                       attachments_m=None, max_step_rad: float = NOMINAL_MAX_STEP_RAD, axis_margin: float = 0.0):
     """The nominal placement of :func:`nominal_placement`, and when its joints jump somewhere (a step
     beyond ``max_step_rad``: the formation pushed onto a base joint's ±π stop until the solver, its warm
     start infeasible, lands on the far side, or a branch flip), the same placement from the start
@@ -112,7 +113,7 @@ def continuous_nominal(rig: RigConfig, positions_m, accelerations_mps2=None, con
     pre = PRE_ROLL_SAMPLES
     Hp, accp, Ap = (np.concatenate([np.repeat(x[:1], pre, axis=0), x]) for x in (H, acc, A))
     accp[:pre] = 0.0
-    prob = st.anchor_problem_from_rig(rig)
+    prob = st.anchor_problem_from_rig(rig, axis_margin=axis_margin)
 
     def run(start):
         pl = st.place_anchors_along_problem(prob, Hp, accp, continuity_weight, initial_ends_m=start, attachments_m=Ap)

@@ -100,6 +100,15 @@ def _reach_constraints(prob: AnchorProblem, P, branch, ref1=None):
     out = np.empty(P.shape[:-1] + (k,))
     out[..., 0] = rho - rlo
     out[..., 1] = rhi - rho
+    if prob.axis_margin > 0.0:  # away from the base's vertical axis (the base joint's singularity)
+        axis = np.sqrt(r2) - prob.axis_margin * (prob.links_m[:, 1] + prob.links_m[:, 2])
+        return np.concatenate([_reach_rows(prob, out, k, rx, ry, rz, r2, rho, branch, ref1), axis[..., None]],
+                              axis=-1)
+    return _reach_rows(prob, out, k, rx, ry, rz, r2, rho, branch, ref1)
+
+
+def _reach_rows(prob: AnchorProblem, out, k, rx, ry, rz, r2, rho, branch, ref1):
+    """The φ2 and φ1 rows of :func:`_reach_constraints` into ``out`` (…, k)."""
     if k == 2:
         return out
     a2, a3, c2, hw2 = prob.ik_consts

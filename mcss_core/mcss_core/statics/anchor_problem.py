@@ -27,7 +27,9 @@ class AnchorProblem:
     default) or only inside the reach shell (False, the spec's "same as the reach shell").
     tension_target_n, level_weight: the tension level term w_T (T̄ − T_ref)²/T_ref² beside the variance
     (spec §15.1: Var(T)/T̄² is blind to the level, so without it the drop h and the level drift);
-    level_weight 0 or no target: off.
+    level_weight 0 or no target: off. axis_margin: each end keeps this share of a2 + a3 horizontally
+    away from its base's vertical axis (0: off), where the base joint's rate for a given end speed grows
+    without bound (issue 17: seen 1.4 rad/s for an end 0.8 m from the axis of a paper_sim arm pointing up).
     """
 
     bases_m: np.ndarray
@@ -44,6 +46,7 @@ class AnchorProblem:
     enforce_joint_limits: bool = True
     tension_target_n: Optional[float] = None
     level_weight: float = 0.0
+    axis_margin: float = 0.0
 
     @property
     def n(self) -> int:
@@ -97,7 +100,8 @@ class AnchorProblem:
 def make_anchor_problem(bases_m, links_m, joint_limits_rad, cable_length_m, mass_kg, tension_limits_n,
                         attachment_offset_m=(0.0, 0.0, 0.0), gravity_mps2=DEFAULT_GRAVITY_MPS2,
                         min_separation_m=1.0, reach_margin=0.02, beta_min_rad=np.radians(1.0),
-                        enforce_joint_limits=True, tension_target_n=None, level_weight=0.0) -> AnchorProblem:
+                        enforce_joint_limits=True, tension_target_n=None, level_weight=0.0,
+                        axis_margin=0.0) -> AnchorProblem:
     """Validated `AnchorProblem` from plain arrays."""
     bases, links, limits = kin.validate_robot_arrays(bases_m, links_m, joint_limits_rad)
     if bases.ndim != 2 or links.shape != bases.shape:
@@ -114,6 +118,7 @@ def make_anchor_problem(bases_m, links_m, joint_limits_rad, cable_length_m, mass
     beta_min_rad = validation.number(beta_min_rad, "beta_min_rad", ge=0.0, lt=np.pi / 2)
     tl = tension_limits(tension_limits_n)
     level_weight = validation.non_negative(level_weight, "level_weight")
+    axis_margin = validation.number(axis_margin, "axis_margin", ge=0.0, lt=0.5)
     if tension_target_n is not None:
         tension_target_n = validation.positive(tension_target_n, "tension_target_n")
     return AnchorProblem(bases_m=bases.copy(), links_m=links.copy(), joint_limits_rad=limits,
@@ -122,7 +127,7 @@ def make_anchor_problem(bases_m, links_m, joint_limits_rad, cable_length_m, mass
                          attachment_offset_m=off, gravity_mps2=validation.positive(gravity_mps2, "gravity_mps2"),
                          min_separation_m=min_separation_m, reach_margin=reach_margin, beta_min_rad=beta_min_rad,
                          enforce_joint_limits=bool(enforce_joint_limits), tension_target_n=tension_target_n,
-                         level_weight=level_weight)
+                         level_weight=level_weight, axis_margin=axis_margin)
 
 
 def anchor_problem_from_rig(rig, **overrides) -> AnchorProblem:
