@@ -165,6 +165,22 @@ def attachment_lead(acceleration_mps2, axis_second_derivative, offset_m: float, 
     return f / np.linalg.norm(f, axis=-1, keepdims=True)
 
 
+def _axis(a: np.ndarray, rig, params: MotionLawParams):
+    """(b (K, 3), d): the payload's axis along accelerations ``a`` (K, 3) on the fine grid (step 4 of the
+    module docstring; the lumped offset's direction without the lead) and the offset's length d."""
+    h = params.fine_step_s
+    g = float(rig.gravity_mps2)
+    obj = rig.object
+    off = np.asarray(rig.attachment_offsets_m, dtype=float)[0]
+    d = float(np.linalg.norm(off))
+    if not params.lead:
+        return np.broadcast_to(off / d, a.shape), d
+    b = attachment_lead(a, np.zeros_like(a), d, obj.mass_kg, 0.0, g)
+    for _ in range(params.lead_iterations):
+        b = attachment_lead(a, _diff(_diff(b, h), h), d, obj.mass_kg, float(obj.inertia_kgm2[0]), g)
+    return b, d
+
+
 def _polyline_distance(points: np.ndarray, path: np.ndarray) -> np.ndarray:
     """Distance of each point (K, 3) to the polyline ``path`` (N, 3)."""
     if len(path) == 1:
@@ -214,16 +230,7 @@ def shape_motion(t_s, positions_m, rig, params: MotionLawParams = MotionLawParam
     v = _diff(y, h)
     a = _diff(v, h)
     j = _diff(a, h)
-    g = float(rig.gravity_mps2)
-    obj = rig.object
-    off = np.asarray(rig.attachment_offsets_m, dtype=float)[0]
-    d = float(np.linalg.norm(off))
-    if params.lead:
-        b = attachment_lead(a, np.zeros_like(a), d, obj.mass_kg, 0.0, g)
-        for _ in range(params.lead_iterations):
-            b = attachment_lead(a, _diff(_diff(b, h), h), d, obj.mass_kg, float(obj.inertia_kgm2[0]), g)
-    else:
-        b = np.broadcast_to(off / d, y.shape)
+    b, d = _axis(a, rig, params)
     att = y + d * b
     delay = float(np.dot(kernel, np.arange(n_k)) * h)
     shift = round(delay / h) * h if centred else 0.0  # on the fine grid
@@ -315,15 +322,6 @@ def shaped_state_at(t_query: float, t_s, positions_m, rig, params: MotionLawPara
     y = np.stack([np.interp(times, t, H[:, c]) @ k for c in range(3)], axis=1)  # (2w+1, 3)
     v = _diff(y, h)
     a = _diff(v, h)
-    g = float(rig.gravity_mps2)
-    obj = rig.object
-    off = np.asarray(rig.attachment_offsets_m, dtype=float)[0]
-    d = float(np.linalg.norm(off))
-    if params.lead:
-        b = attachment_lead(a, np.zeros_like(a), d, obj.mass_kg, 0.0, g)
-        for _ in range(params.lead_iterations):
-            b = attachment_lead(a, _diff(_diff(b, h), h), d, obj.mass_kg, float(obj.inertia_kgm2[0]), g)
-    else:
-        b = np.broadcast_to(off / d, y.shape)
+    b, d = _axis(a, rig, params)
     i = w
     return ShapedState(float(t_query), y[i].copy(), v[i].copy(), a[i].copy(), np.array(b[i]), y[i] + d * b[i])
