@@ -172,6 +172,6 @@ def robots_document(scenario, res: CoordinationResult) -> Dict:
             "total_robot_end_length_m": res.total_length_m, "fitness": res.fitness,
             "average_curvature_radius_m": res.average_curvature_radius_m,
             "runtime_s": res.runtime_s,
-            "nominal_start_rotation_deg": _degrees(getattr(res, "nominal_start_rotation_rad", 0.0)),
+            "nominal_start_rotation_deg": _degrees(res.nominal_start_rotation_rad),
         },
     }

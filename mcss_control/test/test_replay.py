@@ -67,7 +67,7 @@ def line_plan_document(rig_name="paper_sim", scenario_name="scenario1", distance
         joints_rad=np.asarray(choice.joints_rad), tensions_n=np.asarray(tens.tensions_n),
         feasible=np.ones(len(t), bool), reason=("ok",) * len(t), cable_length_error_max_m=0.0,
         fk_error_max_m=0.0, min_robot_separation_m=1.0, total_length_m=rig.n_robots * distance_m,
-        fitness=0.0, average_curvature_radius_m=math.inf, runtime_s=0.0)
+        fitness=0.0, average_curvature_radius_m=math.inf, runtime_s=0.0, nominal_start_rotation_rad=0.0)
     doc = {"schema": SCHEMA, "scenario": scenario.name, "rig": rig.name, "algorithm": "line",
            "algorithm_label": "LINE", "seed": 0, "success": True, "error": None, "runtime_s": 0.0,
            "fitness": distance_m, "path_length_m": distance_m, "collisions": 0, "min_clearance_m": 1.0,

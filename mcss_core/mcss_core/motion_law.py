@@ -239,7 +239,7 @@ def shape_motion(t_s, positions_m, rig, params: MotionLawParams = MotionLawParam
     to = start + dt * np.arange(n_out + 1)  # uniform, the last sample at or after the rest begins
     idx = np.clip(np.round((to - start) / h).astype(int), 0, len(tf) - 1)
     # the corner cut: the shaped path against the input path (positions only, the delay is a time shift)
-    dev = float(np.max(_polyline_distance(y[idx], H))) if len(H) else 0.0
+    dev = float(np.max(_polyline_distance(y[idx], H)))
     return ShapedMotion(t_s=to, position_m=y[idx], velocity_mps=v[idx], acceleration_mps2=a[idx],
                         jerk_mps3=j[idx], attachment_m=att[idx], axis=np.ascontiguousarray(b[idx]),
                         delay_s=delay, kernel_s=float((n_k - 1) * h), omega_radps=omega, deviation_max_m=dev,

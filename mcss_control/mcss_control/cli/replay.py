@@ -53,10 +53,10 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--hold-s: must be > 0, got {args.hold_s!r}")
     rp.check_rig(motion, rig)
     mode = "ideal-ends" if args.ideal_ends else "servo"
-    scale = float(getattr(args, "plant_servo_scale", 1.0))
+    scale = float(args.plant_servo_scale)
     if not 0.1 <= scale <= 10.0:
         raise ValueError(f"--plant-servo-scale: expected a factor in [0.1, 10], got {scale!r}")
-    path = rp.CommandPath.for_rig(rig, command_law=getattr(args, "command_law", "spline"), plant_servo_scale=scale)
+    path = rp.CommandPath.for_rig(rig, command_law=args.command_law, plant_servo_scale=scale)
     try:
         trace = rp.replay(motion, rig, mode, hold_s=hold, path=path)
     except RuntimeError as exc:  # the plant (mujoco missing, a diverged simulation): one line, no traceback

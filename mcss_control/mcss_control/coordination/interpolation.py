@@ -104,10 +104,6 @@ class SplineCommandLaw:
         self._q: list = []
 
     @property
-    def n_setpoints(self) -> int:
-        return len(self._q)
-
-    @property
     def last_time_s(self) -> Optional[float]:
         return None if self._t0 is None else self._t0 + (len(self._q) - 1) * self.period_s
 
